@@ -1,0 +1,62 @@
+"""Solid walls of fixed or moving particles (Adami, Hu & Adams 2012).
+
+Wall particles fill the kernel support behind a wall.  Before every RATES their
+pressure is extrapolated from the fluid, with the hydrostatic correction of the
+body acceleration, and their density follows from the EOS; their no-slip ghost
+velocity mirrors the smoothed fluid velocity about the prescribed wall velocity.
+
+References
+----------
+- Adami, S., Hu, X.Y. & Adams, N.A. (2012), A generalized wall boundary condition
+  for smoothed particle hydrodynamics, J. Comput. Phys. 231, 7057-7075.
+"""
+from numba import njit, prange
+
+from .eos import tait_density
+from .kernels import norm, w_q
+
+
+@njit(cache=True, parallel=True)
+def extrapolate_walls(nf, kid, h, support, offsets, indices, rij, dist, v, rho, p, body, eos, vg):
+    """Wall rows nf .. N-1: ghost velocity ``vg`` and, if ``eos`` is given, p and rho.
+
+    Parameters
+    ----------
+    body : (dim,) or None   body acceleration g (m/s^2); walls are not accelerated
+    eos : (3,) or None      (rho0, c0, gamma); None leaves p and rho of walls alone
+    """
+    n, dim = v.shape
+    c = norm(kid, dim, h)
+    rmax = support * h
+    for w in prange(nf, n):
+        sw = 0.0
+        sp = 0.0
+        for d in range(dim):
+            vg[w, d] = 0.0
+        for q in range(offsets[w], offsets[w + 1]):
+            b = indices[q]
+            r = dist[q]
+            if b >= nf or r >= rmax:
+                continue
+            W = c * w_q(kid, r / h, dim)
+            sw += W
+            if eos is not None:
+                gr = 0.0
+                if body is not None:
+                    for d in range(dim):
+                        gr += body[d] * rij[q, d]          # g . r_wf, r_wf = r_w - r_f
+                sp += (p[b] + rho[b] * gr) * W             # Adami et al. 2012, Eq. 27
+            for d in range(dim):
+                vg[w, d] += v[b, d] * W
+        if sw > 0.0:
+            for d in range(dim):
+                vg[w, d] = 2.0 * v[w, d] - vg[w, d] / sw   # Adami et al. 2012, Eqs. 22-23
+            if eos is not None:
+                p[w] = sp / sw
+        else:
+            for d in range(dim):
+                vg[w, d] = v[w, d]
+            if eos is not None:
+                p[w] = 0.0
+        if eos is not None:
+            rho[w] = tait_density(p[w], eos[0], eos[1], eos[2])  # Adami et al. 2012, Eq. 28

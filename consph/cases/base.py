@@ -1,0 +1,133 @@
+"""What every case shares: its parameters (the ``--set`` names) and its interface."""
+import dataclasses
+from dataclasses import dataclass, fields
+
+from ..errors import ParameterError, check_range
+from ..kernels import get_kernel
+from ..scene import VISCOSITY_FORMS
+
+
+@dataclass(frozen=True)
+class CaseParams:
+    """Common parameters (conventions.md, "Common parameters"); cases change the defaults.
+
+    kernel: registry name          h_factor: h / dx            cfl: Courant number
+    c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)
+    alpha: Monaghan artificial viscosity
+    delta: delta-SPH coefficient   tol: constraint tolerance on max |sigma|
+    shifting: particle shifting    seed: random seed           dt: forced time step (s)
+    vtk_every: VTU output every K steps (0: only at output times)
+    rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
+    """
+    kernel: str = "cubic_spline"
+    h_factor: float = 1.3
+    cfl: float = 0.25
+    c0_factor: float = 10.0
+    nu: float = 1e-6
+    viscosity: str = "monaghan"
+    alpha: float = 0.0
+    delta: float = 0.0
+    tol: float = 1e-4
+    shifting: bool = False
+    seed: int = 0
+    dt: float | None = None
+    vtk_every: int = 1000
+    rho_err_bound: float = 0.1
+
+    def __post_init__(self):
+        get_kernel(self.kernel)
+        check_range("h_factor", self.h_factor, 0.5, 3.0)
+        check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
+        check_range("c0_factor", self.c0_factor, 1.0, 1000.0)
+        check_range("nu", self.nu, 0.0)
+        if self.viscosity not in VISCOSITY_FORMS:
+            raise ParameterError("viscosity", self.viscosity, "one of " + ", ".join(VISCOSITY_FORMS))
+        check_range("alpha", self.alpha, 0.0, 10.0)
+        check_range("delta", self.delta, 0.0, 1.0)
+        check_range("tol", self.tol, 1e-12, 0.1)
+        check_range("seed", self.seed, 0)
+        if self.dt is not None:
+            check_range("dt", self.dt, 0.0, lo_open=True)
+        check_range("vtk_every", self.vtk_every, 0)
+        check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
+
+    @classmethod
+    def from_overrides(cls, overrides):
+        """Instance with ``overrides`` (name -> value) applied, types coerced, ranges checked."""
+        known = {f.name: f for f in fields(cls)}
+        kw = {}
+        for name, value in (overrides or {}).items():
+            if name not in known:
+                raise ParameterError("--set " + name, value, "one of " + ", ".join(sorted(known)))
+            kw[name] = _coerce(name, value, known[name])
+        return cls(**kw)
+
+    def as_dict(self):
+        return dataclasses.asdict(self)
+
+
+def _coerce(name, value, f):
+    default = f.default
+    kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    try:
+        if isinstance(default, bool) or kind == "bool":
+            if isinstance(value, str):
+                if value.lower() in ("1", "true", "on", "yes"):
+                    return True
+                if value.lower() in ("0", "false", "off", "no"):
+                    return False
+                raise ValueError
+            return bool(value)
+        if isinstance(default, int) or kind == "int":
+            if float(value) != int(float(value)):
+                raise ValueError
+            return int(float(value))
+        if "float" in kind:
+            if value is None or (isinstance(value, str) and value.lower() == "none"):
+                if "None" in kind:
+                    return None
+                raise ValueError
+            return float(value)
+        if isinstance(default, tuple) or "tuple" in kind:
+            vals = value if isinstance(value, (list, tuple)) else [value]
+            return tuple(float(v) for v in vals)
+        return str(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, f"a value of type {kind}") from None
+
+
+class Case:
+    """Interface of a case; subclasses set the class attributes and implement the methods.
+
+    name, description, default_scheme, default_resolution, Params (a CaseParams subclass)
+    """
+    name = ""
+    description = ""
+    default_scheme = "wcsph"
+    default_resolution = 20
+    Params = CaseParams
+
+    def default_t_end(self, params):
+        raise NotImplementedError
+
+    def scene(self, params, resolution):
+        """The Scene at ``resolution`` (the case table's meaning of N)."""
+        raise NotImplementedError
+
+    def output_times(self, params, t_end):
+        """Times (s) at which :meth:`measure` is called; t_end is always added."""
+        return []
+
+    def measure(self, sim, params):
+        """Error measures (name -> value) of the state ``sim`` at time sim.t."""
+        return {}
+
+    def headline(self, params, t_end):
+        """Name of the case's main error measure."""
+        raise NotImplementedError
+
+    def check_resolution(self, resolution, lo=4, hi=100000):
+        check_range("resolution", resolution, lo, hi)
+        if int(resolution) != resolution:
+            raise ParameterError("resolution", resolution, "an integer")
+        return int(resolution)

@@ -1,0 +1,106 @@
+"""Plane Poiseuille and Couette flow between plates L = 1e-3 m apart, periodic in x.
+
+Morris, Fox & Zhu (1997), Sec. 4: water-like fluid (nu = 1e-6 m^2/s, rho0 = 1000
+kg/m^3) at rest at t = 0.  Poiseuille is driven by a body force F = 2e-4 m/s^2
+(v_max = F L^2 / (8 nu) = 2.5e-5 m/s); Couette by the top plate moving at V0 =
+2.5e-5 m/s.  Resolution N = fluid particles across the gap.  The periodic length is
+L/2, raised to the first whole number of dx above two list radii at coarse N (the
+flow does not depend on x).  The walls are Adami et al. (2012) particles, enough
+layers to fill the kernel support; the plates are at y = 0 and y = L, half a
+spacing outside the first and last fluid rows.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import analytic
+from ..errors import check_range
+from ..kernels import get_kernel
+from ..particles import MOVING_WALL, WALL
+from ..scene import BodyForce, SceneBuilder, Viscosity, Walls
+from .base import Case, CaseParams
+
+L = 1e-3
+RHO0 = 1000.0
+
+
+@dataclass(frozen=True)
+class ChannelParams(CaseParams):
+    """F: body force (m/s^2, Poiseuille); V0: plate velocity (m/s, Couette).
+
+    The default viscous form is Morris et al.'s: on the square lattice of these flows
+    the seed's 2(d+2) form (``--set viscosity=monaghan``) has an effective viscosity
+    0.863 nu with the cubic spline at h = 1.3 dx (its fourth-moment lattice sum; the
+    Morris form's second-moment sum is 1.0105), which no resolution removes at fixed
+    h / dx: L2 errors of 15 % (Poiseuille, t = 1 s) against 0.3 %.
+    """
+    viscosity: str = "morris"
+    F: float = 2e-4
+    V0: float = 2.5e-5
+
+    def __post_init__(self):
+        super().__post_init__()
+        check_range("F", self.F, 0.0, lo_open=True)
+        check_range("V0", self.V0, 0.0, lo_open=True)
+
+
+class Channel(Case):
+    Params = ChannelParams
+    default_resolution = 40
+    couette = False
+
+    def default_t_end(self, params):
+        return 1.0
+
+    def u_ref(self, p):
+        return p.V0 if self.couette else p.F * L * L / (8.0 * p.nu)
+
+    def scene(self, p, resolution):
+        n = self.check_resolution(resolution)
+        dx = L / n
+        kernel = get_kernel(p.kernel)
+        support = kernel.support * p.h_factor * dx
+        layers = math.ceil(support / dx - 1e-9)
+        nx = max(n // 2, math.ceil(2.0 * support * 1.1 / dx + 1e-9))   # >= 2 x (support + 10 % skin)
+        lx = nx * dx
+        b = SceneBuilder(dim=2, dx=dx, rho0=RHO0)
+        b.add_block([0.0, 0.0], [lx, L])
+        b.add_block([0.0, -layers * dx], [lx, 0.0], kind=WALL)
+        top = MOVING_WALL if self.couette else WALL
+        b.add_block([0.0, L], [lx, L + layers * dx], kind=top, v=(p.V0, 0.0) if self.couette else None)
+        terms = [Viscosity(p.nu, p.viscosity), Walls()]
+        if not self.couette:
+            terms.append(BodyForce((p.F, 0.0)))
+        return b.build(box=([0.0, -layers * dx], [lx, L + layers * dx]), periodic=(True, False),
+                       terms=terms, h_factor=p.h_factor, kernel=p.kernel, u_ref=self.u_ref(p), name=self.name)
+
+    def exact(self, y, t, p):
+        if self.couette:
+            return analytic.couette(y, t, p.V0, L, p.nu)
+        return analytic.poiseuille(y, t, p.F, L, p.nu)
+
+    def output_times(self, params, t_end):
+        return [t for t in (0.02, 0.1, 1.0) if t < t_end]
+
+    def measure(self, sim, p):
+        nf = sim.nf
+        ve = self.exact(sim.x[:nf, 1], sim.t, p)
+        err = sim.v[:nf, 0] - ve
+        tag = f"t{sim.t:.6g}"
+        return {f"L2_vx_rel_{tag}": float(np.sqrt(np.sum(err ** 2) / np.sum(ve ** 2))),
+                f"Linf_vx_rel_{tag}": float(np.max(np.abs(err)) / np.max(np.abs(ve)))}
+
+    def headline(self, params, t_end):
+        return f"L2_vx_rel_t{t_end:.6g}"
+
+
+class Poiseuille(Channel):
+    name = "poiseuille"
+    description = "plane Poiseuille flow from rest, periodic channel (Morris et al. 1997)"
+
+
+class Couette(Channel):
+    name = "couette"
+    description = "plane Couette flow from rest, top plate moving (Morris et al. 1997)"
+    couette = True

@@ -1,0 +1,36 @@
+"""Exceptions: bad input (exit status 2) and failed runs (exit status 1)."""
+
+
+class ParameterError(ValueError):
+    """A parameter outside its allowed range; the message names name, value and range."""
+
+    def __init__(self, name, value, allowed):
+        self.name, self.value, self.allowed = name, value, allowed
+        super().__init__(f"parameter '{name}' = {value!r} is invalid: allowed {allowed}")
+
+
+class RunFailed(RuntimeError):
+    """A run that blew up or whose solver diverged; carries a diagnostic dict."""
+
+    def __init__(self, check, step, t, particle=None, detail="", remedy=""):
+        self.diagnostic = dict(check=check, step=int(step), t=float(t),
+                               particle=None if particle is None else int(particle),
+                               detail=detail, remedy=remedy)
+        where = "" if particle is None else f", worst particle {particle}"
+        super().__init__(f"run failed ({check}) at step {step}, t = {t:.6g} s{where}: {detail}"
+                         + (f"; remedy: {remedy}" if remedy else ""))
+
+
+def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False):
+    """Raise ParameterError unless lo <(=) value <(=) hi; return the value."""
+    import math
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and lo is not None:
+        ok = value > lo if lo_open else value >= lo
+    if ok and hi is not None:
+        ok = value < hi if hi_open else value <= hi
+    if not ok:
+        left = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
+        right = "" if hi is None else f"{'<' if hi_open else '<='} {hi}"
+        raise ParameterError(name, value, " and ".join(x for x in (left, right) if x) or "a finite number")
+    return value

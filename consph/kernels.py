@@ -1,0 +1,155 @@
+"""Smoothing kernels W(r, h) and their radial derivatives dW/dr, for dim = 1, 2, 3.
+
+Every kernel is written as W(r, h) = sigma_d / h^d * f(q) with q = r / h, so the
+normalisation ``sigma_d`` is a table per dimension and the shape ``f`` is shared by
+all dimensions.  Kernels are chosen by name from :data:`KERNELS`; jitted loops
+take the integer ``Kernel.kid`` and call :func:`w_q` / :func:`dw_q` (a switch on a
+loop-invariant integer, which LLVM hoists out of the pair loop).
+
+References
+----------
+- Monaghan, J.J. & Lattanzio, J.C. (1985), A refined particle method for
+  astrophysical problems, Astron. Astrophys. 149, 135-143 (cubic spline).
+- Morris, J.P., Fox, P.J. & Zhu, Y. (1997), Modeling low Reynolds number
+  incompressible flows using SPH, J. Comput. Phys. 136, 214-226 (quintic spline).
+- Wendland, H. (1995), Piecewise polynomial, positive definite and compactly
+  supported radial functions of minimal degree, Adv. Comput. Math. 4, 389-396.
+- Dehnen, W. & Aly, H. (2012), Improving convergence in SPH simulations without
+  pairing instability, MNRAS 425, 1068-1082 (Wendland normalisations, Table 1).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numba import njit
+
+CUBIC_SPLINE, QUINTIC_SPLINE, WENDLAND_C2, WENDLAND_C4 = 0, 1, 2, 3
+
+# sigma_d for dim = 1, 2, 3 (index dim - 1); support radius in units of h.
+_NORM = np.array([
+    [2.0 / 3.0, 10.0 / (7.0 * math.pi), 1.0 / math.pi],               # Monaghan & Lattanzio 1985
+    [1.0 / 120.0, 7.0 / (478.0 * math.pi), 1.0 / (120.0 * math.pi)],  # Morris et al. 1997, Eq. 6 (3D: 1/(120 pi))
+    [5.0 / 8.0, 7.0 / (4.0 * math.pi), 21.0 / (16.0 * math.pi)],      # Dehnen & Aly 2012, Table 1
+    [3.0 / 4.0, 9.0 / (4.0 * math.pi), 495.0 / (256.0 * math.pi)],    # Dehnen & Aly 2012, Table 1
+])
+_SUPPORT = np.array([2.0, 3.0, 2.0, 2.0])
+
+
+@njit(cache=True, inline="always")
+def w_q(kid, q, dim):
+    """Dimensionless shape f(q) of kernel ``kid`` (W = sigma_d h^-d f(q))."""
+    if kid == CUBIC_SPLINE:
+        if q < 1.0:
+            return 1.0 - 1.5 * q * q + 0.75 * q * q * q
+        if q < 2.0:
+            return 0.25 * (2.0 - q) ** 3
+        return 0.0
+    if kid == QUINTIC_SPLINE:
+        s = 0.0
+        if q < 3.0:
+            s += (3.0 - q) ** 5
+        if q < 2.0:
+            s -= 6.0 * (2.0 - q) ** 5
+        if q < 1.0:
+            s += 15.0 * (1.0 - q) ** 5
+        return s
+    if q >= 2.0:
+        return 0.0
+    u = 1.0 - 0.5 * q
+    if kid == WENDLAND_C2:
+        if dim == 1:
+            return u ** 3 * (1.5 * q + 1.0)
+        return u ** 4 * (2.0 * q + 1.0)
+    # WENDLAND_C4
+    if dim == 1:
+        return u ** 5 * (2.0 * q * q + 2.5 * q + 1.0)
+    return u ** 6 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0)
+
+
+@njit(cache=True, inline="always")
+def dw_q(kid, q, dim):
+    """Derivative df/dq of the shape of kernel ``kid``."""
+    if kid == CUBIC_SPLINE:
+        if q < 1.0:
+            return -3.0 * q + 2.25 * q * q
+        if q < 2.0:
+            return -0.75 * (2.0 - q) ** 2
+        return 0.0
+    if kid == QUINTIC_SPLINE:
+        s = 0.0
+        if q < 3.0:
+            s -= 5.0 * (3.0 - q) ** 4
+        if q < 2.0:
+            s += 30.0 * (2.0 - q) ** 4
+        if q < 1.0:
+            s -= 75.0 * (1.0 - q) ** 4
+        return s
+    if q >= 2.0:
+        return 0.0
+    u = 1.0 - 0.5 * q
+    if kid == WENDLAND_C2:
+        if dim == 1:
+            return -1.5 * u ** 2 * (1.5 * q + 1.0) + 1.5 * u ** 3
+        return -5.0 * q * u ** 3
+    if dim == 1:
+        return -3.5 * q * u ** 4 * (2.0 * q + 1.0)
+    return -(14.0 / 3.0) * q * u ** 5 * (2.5 * q + 1.0)
+
+
+@njit(cache=True)
+def norm(kid, dim, h):
+    """sigma_d / h^d: the factor that turns f(q) into W(r, h)."""
+    return _NORM[kid, dim - 1] / h ** dim
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A kernel of the registry: ``kid`` for jitted loops, ``support`` in units of h."""
+    name: str
+    kid: int
+    support: float
+
+    def W(self, r, h, dim):
+        """W(r, h) in 1/m^dim; ``r`` scalar or array (m), ``h`` > 0 (m)."""
+        return _w_array(self.kid, np.asarray(r, dtype=np.float64), float(h), int(dim))
+
+    def dWdr(self, r, h, dim):
+        """dW/dr(r, h) in 1/m^(dim+1)."""
+        return _dw_array(self.kid, np.asarray(r, dtype=np.float64), float(h), int(dim))
+
+
+@njit(cache=True)
+def _w_array(kid, r, h, dim):
+    out = np.empty(r.shape)
+    c = norm(kid, dim, h)
+    rf, of = r.ravel(), out.ravel()
+    for i in range(rf.size):
+        of[i] = c * w_q(kid, rf[i] / h, dim)
+    return out
+
+
+@njit(cache=True)
+def _dw_array(kid, r, h, dim):
+    out = np.empty(r.shape)
+    c = norm(kid, dim, h) / h
+    rf, of = r.ravel(), out.ravel()
+    for i in range(rf.size):
+        of[i] = c * dw_q(kid, rf[i] / h, dim)
+    return out
+
+
+KERNELS = {
+    "cubic_spline": Kernel("cubic_spline", CUBIC_SPLINE, float(_SUPPORT[0])),
+    "quintic_spline": Kernel("quintic_spline", QUINTIC_SPLINE, float(_SUPPORT[1])),
+    "wendland_c2": Kernel("wendland_c2", WENDLAND_C2, float(_SUPPORT[2])),
+    "wendland_c4": Kernel("wendland_c4", WENDLAND_C4, float(_SUPPORT[3])),
+}
+
+
+def get_kernel(name):
+    """Kernel by registry name; a clear error for an unknown one."""
+    from .errors import ParameterError
+    try:
+        return KERNELS[name]
+    except KeyError:
+        raise ParameterError("kernel", name, "one of " + ", ".join(KERNELS)) from None

@@ -1,0 +1,290 @@
+"""Fixed-radius neighbour search on a background cell grid; no physics here.
+
+Positions, a box, its periodic axes and a cutoff go in; neighbour lists in CSR form
+come out: ``offsets`` (N + 1), ``indices`` (nnz), ``rij`` = x_i - x_j (nnz x dim,
+minimum image on periodic axes) and ``dist`` = |rij| (nnz).  Row i lists every
+j != i with |x_i - x_j| <= cutoff.
+
+The grid is the seed's linked-cell scheme (CEHINAV-SPH ``Linklist``,
+``Max-particle``, ``Num-particle``; Hockney & Eastwood 1988, Sec. 8-4) in its
+counting-sort form: each cell's particles are stored contiguously.  Cells are at
+least ``cell_size`` wide (default: the cutoff), so a particle's neighbours lie in its
+own and the adjacent cells.  An axis with one or two cells, periodic or not, visits
+each distinct cell once, so no pair is counted twice.  Periodic lengths must be at
+least twice the cutoff, so that the minimum image is the only image in range.
+
+:class:`VerletList` adds a skin (Verlet 1967): the list is built with cutoff + skin
+and only refreshed (rij, dist recomputed) until some particle has moved more than
+skin / 2, when it is rebuilt.
+
+Rows are filled in parallel, each thread writing only its own rows (gather), so the
+lists are identical for any thread count.
+
+References
+----------
+- Hockney, R.W. & Eastwood, J.W. (1988), Computer Simulation Using Particles, IOP.
+- Verlet, L. (1967), Computer "experiments" on classical fluids, Phys. Rev. 159, 98.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .errors import ParameterError, check_range
+
+
+@dataclass
+class NeighbourList:
+    """CSR neighbour lists: see the module docstring for shapes."""
+    offsets: np.ndarray
+    indices: np.ndarray
+    rij: np.ndarray
+    dist: np.ndarray
+    cutoff: float
+
+    @property
+    def nnz(self):
+        return self.indices.size
+
+
+@dataclass(frozen=True)
+class Box:
+    """Axis-aligned domain [lo, hi) with a periodic flag per axis (metres)."""
+    lo: np.ndarray
+    hi: np.ndarray
+    periodic: np.ndarray
+
+    @staticmethod
+    def make(lo, hi, periodic):
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = np.asarray(hi, dtype=np.float64)
+        periodic = np.asarray(periodic, dtype=np.bool_)
+        if not (lo.shape == hi.shape == periodic.shape and lo.ndim == 1 and 1 <= lo.size <= 3):
+            raise ParameterError("box", (lo.tolist(), hi.tolist()), "lo, hi, periodic of equal length 1-3")
+        for a in range(lo.size):
+            if not hi[a] > lo[a]:
+                raise ParameterError(f"box.hi[{a}]", float(hi[a]), f"> box.lo[{a}] = {lo[a]}")
+        return Box(lo, hi, periodic)
+
+    @property
+    def dim(self):
+        return self.lo.size
+
+    @property
+    def length(self):
+        return self.hi - self.lo
+
+
+@njit(cache=True)
+def _grid(x, lo, length, periodic, cell_size):
+    dim = x.shape[1]
+    nc = np.ones(dim, dtype=np.int64)
+    for a in range(dim):
+        nc[a] = max(1, int(length[a] / cell_size))
+    ncell = 1
+    for a in range(dim):
+        ncell *= nc[a]
+    n = x.shape[0]
+    cell_of = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for a in range(dim):
+            k = int((x[i, a] - lo[a]) / length[a] * nc[a])
+            k = min(max(k, 0), nc[a] - 1)
+            c = c * nc[a] + k
+        cell_of[i] = c
+    # counting sort: particles of cell c are order[start[c]:start[c + 1]]
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        start[cell_of[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    # the distinct adjacent cells of every cell (3^dim at most)
+    nadj = 3 ** dim
+    adj = np.full((ncell, nadj), -1, dtype=np.int64)
+    coord = np.empty(dim, dtype=np.int64)
+    for c in range(ncell):
+        r = c
+        for a in range(dim - 1, -1, -1):
+            coord[a] = r % nc[a]
+            r //= nc[a]
+        cnt = 0
+        for k in range(nadj):
+            code, cc, ok = k, 0, True
+            for a in range(dim):
+                off = code % 3 - 1
+                code //= 3
+                ca = coord[a] + off
+                if periodic[a]:
+                    # one cell: only off = 0; two cells: off = -1 and +1 are the same cell
+                    if (nc[a] == 1 and off != 0) or (nc[a] == 2 and off == -1):
+                        ok = False
+                    ca %= nc[a]
+                elif ca < 0 or ca >= nc[a]:
+                    ok = False
+                cc = cc * nc[a] + ca
+            if ok:
+                adj[c, cnt] = cc
+                cnt += 1
+    return cell_of, start, order, adj
+
+
+@njit(cache=True, inline="always")
+def _image(d, length, periodic, a):
+    if periodic[a]:
+        return d - length[a] * np.rint(d / length[a])
+    return d
+
+
+@njit(cache=True, parallel=True)
+def _count(x, length, periodic, cutoff2, cell_of, start, order, adj, counts):
+    n, dim = x.shape
+    for i in prange(n):
+        cnt = 0
+        for k in range(adj.shape[1]):
+            c = adj[cell_of[i], k]
+            if c < 0:
+                break
+            for s in range(start[c], start[c + 1]):
+                j = order[s]
+                if j == i:
+                    continue
+                r2 = 0.0
+                for a in range(dim):
+                    d = _image(x[i, a] - x[j, a], length, periodic, a)
+                    r2 += d * d
+                if r2 <= cutoff2:
+                    cnt += 1
+        counts[i] = cnt
+
+
+@njit(cache=True, parallel=True)
+def _fill(x, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices, rij, dist):
+    n, dim = x.shape
+    for i in prange(n):
+        p = offsets[i]
+        for k in range(adj.shape[1]):
+            c = adj[cell_of[i], k]
+            if c < 0:
+                break
+            for s in range(start[c], start[c + 1]):
+                j = order[s]
+                if j == i:
+                    continue
+                r2 = 0.0
+                for a in range(dim):
+                    d = _image(x[i, a] - x[j, a], length, periodic, a)
+                    r2 += d * d
+                if r2 <= cutoff2:
+                    indices[p] = j
+                    for a in range(dim):
+                        rij[p, a] = _image(x[i, a] - x[j, a], length, periodic, a)
+                    dist[p] = np.sqrt(r2)
+                    p += 1
+
+
+@njit(cache=True, parallel=True)
+def _refresh(x, length, periodic, offsets, indices, rij, dist):
+    n, dim = x.shape
+    for i in prange(n):
+        for p in range(offsets[i], offsets[i + 1]):
+            j = indices[p]
+            r2 = 0.0
+            for a in range(dim):
+                d = _image(x[i, a] - x[j, a], length, periodic, a)
+                rij[p, a] = d
+                r2 += d * d
+            dist[p] = np.sqrt(r2)
+
+
+def _check_inputs(x, box, cutoff, cell_size):
+    if x.ndim != 2 or x.shape[1] != box.dim:
+        raise ParameterError("x.shape", x.shape, f"(N, {box.dim})")
+    check_range("cutoff", cutoff, 0.0, lo_open=True)
+    check_range("cell_size", cell_size, cutoff)
+    for a in range(box.dim):
+        if box.periodic[a] and box.length[a] < 2.0 * cutoff:
+            raise ParameterError(f"box length along periodic axis {a}", float(box.length[a]),
+                                 f">= 2 x cutoff = {2.0 * cutoff}")
+
+
+def build(x, box, cutoff, cell_size=None):
+    """Neighbour lists of ``x`` (N x dim, m) within ``cutoff`` (m) in ``box``.
+
+    Non-periodic axes clamp particles outside [lo, hi) into the edge cells (the
+    caller checks the domain); ``cell_size`` >= cutoff sets the grid spacing.
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    cutoff = float(cutoff)
+    cell_size = cutoff if cell_size is None else float(cell_size)
+    _check_inputs(x, box, cutoff, cell_size)
+    cell_of, start, order, adj = _grid(x, box.lo, box.length, box.periodic, cell_size)
+    n = x.shape[0]
+    counts = np.empty(n, dtype=np.int64)
+    c2 = cutoff * cutoff
+    _count(x, box.length, box.periodic, c2, cell_of, start, order, adj, counts)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    nnz = int(offsets[-1])
+    indices = np.empty(nnz, dtype=np.int64)
+    rij = np.empty((nnz, x.shape[1]))
+    dist = np.empty(nnz)
+    _fill(x, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices, rij, dist)
+    return NeighbourList(offsets, indices, rij, dist, cutoff)
+
+
+def refresh(nl, x, box):
+    """Recompute ``nl.rij`` and ``nl.dist`` in place for new positions ``x``."""
+    _refresh(x, box.length, box.periodic, nl.offsets, nl.indices, nl.rij, nl.dist)
+    return nl
+
+
+@njit(cache=True)
+def _max_disp2(x, x0, length, periodic):
+    m = 0.0
+    for i in range(x.shape[0]):
+        r2 = 0.0
+        for a in range(x.shape[1]):
+            d = _image(x[i, a] - x0[i, a], length, periodic, a)
+            r2 += d * d
+        m = max(m, r2)
+    return m
+
+
+class VerletList:
+    """Neighbour lists within ``radius`` kept valid with a skin (see module docstring).
+
+    Parameters
+    ----------
+    box : Box
+    radius : float
+        Interaction radius (m), e.g. the kernel support.
+    skin : float
+        Extra list radius (m), >= 0.  0 rebuilds every call.
+    """
+
+    def __init__(self, box, radius, skin):
+        self.box = box
+        self.radius = check_range("radius", float(radius), 0.0, lo_open=True)
+        self.skin = check_range("skin", float(skin), 0.0)
+        self.nl = None
+        self._x0 = None
+        self.n_builds = 0
+
+    def update(self, x):
+        """Lists valid for positions ``x``: rebuilt if needed, else refreshed."""
+        limit = (0.5 * self.skin) ** 2
+        if (self.nl is None or self._x0.shape != x.shape or self.skin == 0.0
+                or _max_disp2(x, self._x0, self.box.length, self.box.periodic) > limit):
+            self.nl = build(x, self.box, self.radius + self.skin)
+            self._x0 = x.copy()
+            self.n_builds += 1
+        else:
+            refresh(self.nl, x, self.box)
+        return self.nl

@@ -1,0 +1,85 @@
+"""Pair terms: pure scalar functions of one particle pair (a, b), in paper notation.
+
+Each momentum term returns the scalar ``s`` with dv_a/dt += s grad_a W_ab, where
+grad_a W_ab = F_ab r_ab, F_ab = (dW/dr) / r_ab and r_ab = r_a - r_b.  Each density
+term returns its contribution to drho_a/dt given F_ab.  :mod:`consph.rates` lifts
+them into neighbour sums; none of them knows about indices.
+
+References
+----------
+- Monaghan, J.J. (1992), Smoothed particle hydrodynamics, Annu. Rev. Astron.
+  Astrophys. 30, 543-574.
+- Monaghan, J.J. (2005), Smoothed particle hydrodynamics, Rep. Prog. Phys. 68,
+  1703-1759.
+- Cleary, P.W. (1998), Modelling confined multi-material heat and mass flows using
+  SPH, Appl. Math. Model. 22, 981-993.
+- Morris, J.P., Fox, P.J. & Zhu, Y. (1997), Modeling low Reynolds number
+  incompressible flows using SPH, J. Comput. Phys. 136, 214-226.
+- Molteni, D. & Colagrossi, A. (2009), A simple procedure to improve the pressure
+  evaluation in hydrodynamic context using the SPH, Comput. Phys. Commun. 180,
+  861-872.
+- Ellero, M., Serrano, M. & Espanol, P. (2007), Incompressible smoothed particle
+  hydrodynamics, J. Comput. Phys. 226, 1731-1752.
+"""
+from numba import njit
+
+ETA2 = 0.01  # eta^2 / h^2, the singularity guard of Monaghan (1992, Eq. 4.2)
+
+
+@njit(cache=True, inline="always")
+def pressure_gradient(m_b, p_a, rho_a, p_b, rho_b):
+    """-m_b (p_a / rho_a^2 + p_b / rho_b^2)   (Monaghan 1992, Eq. 3.3; seed RATES)."""
+    return -m_b * (p_a / (rho_a * rho_a) + p_b / (rho_b * rho_b))
+
+
+@njit(cache=True, inline="always")
+def laminar_viscosity(m_b, rho_a, rho_b, mu, vdotr_ab, r2_ab, h, dim):
+    """2 (d + 2) mu m_b (v_ab . r_ab) / (rho_a rho_b (r_ab^2 + 0.01 h^2)).
+
+    Monaghan (2005, Sec. 6) after Cleary (1998); 2 (d + 2) is the seed's factor 8 in 2D.
+    The sign is the one that dissipates kinetic energy (tests/test_wcsph.py).
+    """
+    return 2.0 * (dim + 2) * mu * m_b * vdotr_ab / (rho_a * rho_b * (r2_ab + ETA2 * h * h))
+
+
+@njit(cache=True, inline="always")
+def morris_viscosity(m_b, rho_a, rho_b, mu, F_ab, r2_ab, h):
+    """(mu_a + mu_b) m_b r_ab . grad_a W_ab / (rho_a rho_b (r_ab^2 + 0.01 h^2)), the factor of v_ab.
+
+    Morris, Fox & Zhu (1997), Eq. 8, with mu_a = mu_b = mu; dv_a/dt += s v_ab.
+    """
+    return 2.0 * mu * m_b * F_ab * r2_ab / (rho_a * rho_b * (r2_ab + ETA2 * h * h))
+
+
+@njit(cache=True, inline="always")
+def artificial_viscosity(m_b, rho_a, rho_b, vdotr_ab, r2_ab, h, alpha, c):
+    """-m_b Pi_ab with Pi_ab = -alpha c mu_ab / rho_ab for approaching pairs (Monaghan 1992, Eq. 4.2, beta = 0)."""
+    if vdotr_ab >= 0.0:
+        return 0.0
+    mu_ab = h * vdotr_ab / (r2_ab + ETA2 * h * h)
+    return -m_b * (-alpha * c * mu_ab / (0.5 * (rho_a + rho_b)))
+
+
+@njit(cache=True, inline="always")
+def constraint_force(m_a, m_b, lam_a, lam_b, rho0):
+    """-(lam_a m_b / m_a + lam_b) / rho0: the pair form of -(1/m_a) sum_j lam_j grad_a sigma_j.
+
+    sigma_j = rho_j / rho0 - 1 (Ellero et al. 2007, Eq. 20) with grad_a sigma_a =
+    (1/rho0) sum_b m_b grad_a W_ab and grad_a sigma_b = (m_a / rho0) grad_a W_ab.
+    """
+    return -(lam_a * m_b / m_a + lam_b) / rho0
+
+
+@njit(cache=True, inline="always")
+def continuity(m_b, rho_a, rho_b, vdotr_ab, F_ab):
+    """m_b (rho_a / rho_b) v_ab . grad_a W_ab   (seed RATES; Monaghan 2005, Sec. 4)."""
+    return m_b * rho_a / rho_b * vdotr_ab * F_ab
+
+
+@njit(cache=True, inline="always")
+def density_diffusion(m_b, rho_a, rho_b, r2_ab, F_ab, h, delta, c0):
+    """delta h c0 psi_ab . grad_a W_ab V_b, psi_ab = 2 (rho_b - rho_a) r_ba / r_ab^2.
+
+    Molteni & Colagrossi (2009, Eq. 9); r_ba . grad_a W_ab = -F_ab r_ab^2.
+    """
+    return delta * h * c0 * 2.0 * (rho_b - rho_a) * (-F_ab * r2_ab) / (r2_ab + ETA2 * h * h) * m_b / rho_b

@@ -1,0 +1,232 @@
+"""A scene: particles, domain, kernel and the physics terms it declares.
+
+Only the declared terms are compiled into RATES (see :mod:`consph.rates`): a
+periodic channel declares no gravity, no free surface and pays for neither.
+
+Example (a 2D column in a box, in the README)::
+
+    from consph import scene as sc
+    b = sc.SceneBuilder(dim=2, dx=0.01, rho0=1000.0)
+    b.add_block([0, 0], [0.2, 0.4])
+    b.add_wall_box([0, 0], [0.6, 0.5], layers=3)        # walls around the tank
+    s = b.build(box=([-0.03, -0.03], [0.63, 0.6]), periodic=(False, False),
+                terms=[sc.Gravity((0, -9.81)), sc.Viscosity(1e-6), sc.Walls(), sc.FreeSurface()],
+                h_factor=1.3, kernel="cubic_spline", u_ref=2.0)
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ParameterError, check_range
+from .kernels import Kernel, get_kernel
+from .neighbours import Box, build
+from .particles import FLUID, MOVING_WALL, WALL, Particles, lattice, polyline_layers
+
+
+VISCOSITY_FORMS = ("monaghan", "morris")
+
+
+@dataclass(frozen=True)
+class Viscosity:
+    """Laminar viscosity, kinematic nu (m^2/s) >= 0, in one of two discrete forms.
+
+    form = "monaghan": the seed's 2 (d + 2) form (Monaghan 2005; Cleary 1998), which
+    conserves angular momentum; "morris": Morris et al. (1997, Eq. 8), whose lattice
+    error on a square lattice is far smaller (see consph/pairs.py and the README).
+    """
+    nu: float
+    form: str = "monaghan"
+
+    def __post_init__(self):
+        check_range("nu", self.nu, 0.0)
+        if self.form not in VISCOSITY_FORMS:
+            raise ParameterError("viscosity", self.form, "one of " + ", ".join(VISCOSITY_FORMS))
+
+
+@dataclass(frozen=True)
+class ArtificialViscosity:
+    """Monaghan (1992) artificial viscosity, alpha >= 0 (beta = 0)."""
+    alpha: float
+
+    def __post_init__(self):
+        check_range("alpha", self.alpha, 0.0, 10.0)
+
+
+@dataclass(frozen=True)
+class BodyForce:
+    """Uniform body acceleration on the fluid (m/s^2), e.g. a driving pressure gradient."""
+    accel: tuple
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """Gravitational acceleration vector (m/s^2); enters E_pot and the wall pressure."""
+    g: tuple
+
+
+@dataclass(frozen=True)
+class DensityDiffusion:
+    """delta-SPH density diffusion (Molteni & Colagrossi 2009), 0 <= delta <= 1."""
+    delta: float
+
+    def __post_init__(self):
+        check_range("delta", self.delta, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Walls:
+    """Wall particles with Adami et al. (2012) pressure and no-slip velocity."""
+
+
+@dataclass(frozen=True)
+class FreeSurface:
+    """The fluid has a free surface: particles may separate (unilateral constraints)."""
+
+
+TERMS = (Viscosity, ArtificialViscosity, BodyForce, Gravity, DensityDiffusion, Walls, FreeSurface)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything a scheme needs to know about a problem.
+
+    particles : Particles  initial state, fluid first
+    box : Box              domain and periodic axes
+    dx, h : float          lattice spacing and smoothing length (m)
+    kernel : Kernel        from consph.kernels.KERNELS
+    rho0 : float           rest density (kg/m^3)
+    u_ref : float          reference velocity of the flow (m/s)
+    terms : tuple          declared physics terms (instances of TERMS)
+    """
+    particles: Particles
+    box: Box
+    dx: float
+    h: float
+    kernel: Kernel
+    rho0: float
+    u_ref: float
+    terms: tuple = field(default_factory=tuple)
+    name: str = "scene"
+
+    def __post_init__(self):
+        check_range("dx", self.dx, 0.0, lo_open=True)
+        check_range("h", self.h, 0.0, lo_open=True)
+        check_range("rho0", self.rho0, 0.0, lo_open=True)
+        check_range("u_ref", self.u_ref, 0.0, lo_open=True)
+        for t in self.terms:
+            if not isinstance(t, TERMS):
+                raise ParameterError("terms", type(t).__name__, "instances of " + ", ".join(c.__name__ for c in TERMS))
+        pa = self.particles
+        if pa.dim != self.box.dim:
+            raise ParameterError("particles.dim", pa.dim, f"the box dimension {self.box.dim}")
+        if pa.n_fluid == 0:
+            raise ParameterError("n_fluid", 0, ">= 1 fluid particle")
+        if np.any(np.diff(pa.kind) < 0):
+            raise ParameterError("particles.kind order", "unsorted", "fluid first, then walls (use Particles.from_arrays)")
+        n_wall = pa.n - pa.n_fluid
+        if n_wall and not self.has(Walls):
+            raise ParameterError("terms", "wall particles without Walls()", "declare Walls() or remove the walls")
+        if self.has(Walls) and not n_wall:
+            raise ParameterError("terms", "Walls() without wall particles", "add wall particles or drop Walls()")
+        for a in range(pa.dim):
+            if self.box.periodic[a]:
+                continue
+            lo, hi = self.box.lo[a], self.box.hi[a]
+            bad = np.nonzero((pa.x[:, a] < lo) | (pa.x[:, a] > hi))[0]
+            if bad.size:
+                i = int(bad[0])
+                raise ParameterError(f"x[{i}, {a}]", float(pa.x[i, a]), f"inside the domain [{lo}, {hi}]")
+        nl = build(self.wrapped(pa.x), self.box, 1e-3 * self.dx, cell_size=min(self.dx, 0.5 * float(self.box.length.min())))
+        if nl.nnz:
+            i = int(np.nonzero(np.diff(nl.offsets))[0][0])
+            raise ParameterError(f"x[{i}]", pa.x[i].tolist(),
+                                 f"particles at least 1e-3 dx apart (particle {int(nl.indices[nl.offsets[i]])} overlaps)")
+
+    def has(self, cls):
+        return any(isinstance(t, cls) for t in self.terms)
+
+    def term(self, cls):
+        """The declared term of type ``cls``, or None."""
+        return next((t for t in self.terms if isinstance(t, cls)), None)
+
+    @property
+    def dim(self):
+        return self.box.dim
+
+    @property
+    def support(self):
+        """Kernel support radius in metres."""
+        return self.kernel.support * self.h
+
+    def body_acceleration(self):
+        """Sum of the declared body force and gravity, (dim,) array, or None."""
+        acc = np.zeros(self.dim)
+        found = False
+        for t in self.terms:
+            if isinstance(t, (BodyForce, Gravity)):
+                vec = np.asarray(t.accel if isinstance(t, BodyForce) else t.g, dtype=np.float64)
+                if vec.shape != (self.dim,):
+                    raise ParameterError(type(t).__name__, vec.tolist(), f"a vector of length {self.dim}")
+                acc += vec
+                found = True
+        return acc if found else None
+
+    def wrapped(self, x):
+        """Positions with periodic axes wrapped into [lo, hi)."""
+        x = x.copy()
+        for a in np.nonzero(self.box.periodic)[0]:
+            x[:, a] = self.box.lo[a] + np.mod(x[:, a] - self.box.lo[a], self.box.length[a])
+        return x
+
+
+class SceneBuilder:
+    """Assemble a scene from blocks, wall boxes, polylines and raw arrays.
+
+    Parameters
+    ----------
+    dim : int       1, 2 or 3
+    dx : float      lattice spacing (m); every particle carries volume dx^dim
+    rho0 : float    rest density (kg/m^3)
+    """
+
+    def __init__(self, dim, dx, rho0):
+        self.dim = int(check_range("dim", dim, 1, 3))
+        self.dx = float(check_range("dx", dx, 0.0, lo_open=True))
+        self.rho0 = float(check_range("rho0", rho0, 0.0, lo_open=True))
+        self._x, self._kind, self._v = [], [], []
+
+    def add_particles(self, x, kind=FLUID, v=None):
+        """Particles at positions ``x`` (n, dim) of one kind, with velocity v."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        self._x.append(x)
+        self._kind.append(np.full(len(x), kind, dtype=np.int8))
+        self._v.append(np.zeros_like(x) if v is None else np.broadcast_to(np.asarray(v, float), x.shape))
+        return self
+
+    def add_block(self, lo, hi, kind=FLUID, v=None):
+        """A lattice filling the box [lo, hi)."""
+        return self.add_particles(lattice(lo, hi, self.dx), kind, v)
+
+    def add_wall_box(self, lo, hi, layers, kind=WALL, v=None, open_top=True):
+        """Wall layers outside the box [lo, hi): below, beside, and (unless open_top) above."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        t = layers * self.dx
+        outer_lo, outer_hi = lo - t, hi + t
+        if open_top:
+            outer_hi[-1] = hi[-1]
+        x = lattice(outer_lo, outer_hi, self.dx)
+        inside = np.all((x > lo) & (x < hi), axis=1)
+        return self.add_particles(x[~inside], kind, v)
+
+    def add_wall_polyline(self, points, layers, side=1.0, kind=WALL, v=None):
+        """2D wall layers along a polyline (see consph.particles.polyline_layers)."""
+        return self.add_particles(polyline_layers(points, self.dx, layers, side), kind, v)
+
+    def build(self, box, periodic, terms, h_factor, kernel, u_ref, name="scene"):
+        """The Scene; ``box`` = (lo, hi), ``h_factor`` = h / dx, ``kernel`` a registry name."""
+        check_range("h_factor", h_factor, 0.5, 3.0)
+        x = np.concatenate(self._x) if self._x else np.zeros((0, self.dim))
+        parts = Particles.from_arrays(x, np.concatenate(self._kind), self.rho0, self.dx,
+                                      np.concatenate(self._v) if self._v else None)
+        return Scene(parts, Box.make(box[0], box[1], periodic), self.dx, h_factor * self.dx,
+                     get_kernel(kernel), self.rho0, float(u_ref), tuple(terms), name)

@@ -1,0 +1,48 @@
+"""Stable time-step limits (s).
+
+- acoustic: dt <= C_cfl h / (c0 + |v|max)   (Monaghan 1992, Sec. 10; Morris et al. 1997, Eq. 31, C = 0.25)
+- viscous:  dt <= C_v / lambda_max           (lambda_max: largest eigenvalue magnitude of the
+            discrete viscous operator, by power iteration; see below)
+- force:    dt <= 0.25 sqrt(h / |f|max)     (Monaghan 1992, Sec. 10; Morris et al. 1997, Eq. 30)
+- flow:     dt <= C_cfl h / |v|max          (incompressible schemes: no sound speed)
+
+Why not Morris et al.'s (1997, Eq. 32) dt <= 0.125 h^2 / nu: the seed's
+predictor-corrector reuses f^n from the previous predicted state, and for
+dv/dt = lambda v its amplification matrix [[1 + z/2, (1 + z)/2], [z, z]] (z = lambda dt)
+is stable only for -1 <= z <= 0, half Heun's interval.  With the Monaghan-Cleary
+viscosity (2(d+2) factor), which damps compressive modes about three times faster
+than shear, a random perturbation in a periodic box grows at 0.075 h^2/nu and decays
+at 0.0625 h^2/nu (cubic spline, h = 1.3 dx), and the threshold moves with kernel and
+h (Wendland C2 at h = 1.3 dx is unstable at 0.0625).  So the limit uses the operator's
+own largest eigenvalue, with C_v = 0.8 < 1.
+"""
+import math
+
+VISCOUS_C = 0.8
+FORCE_C = 0.25
+
+
+def limits(h, cfl, visc_eig=0.0, fmax=0.0, c0=None, vmax=0.0, u_ref=None):
+    """Dict name -> dt limit; ``c0`` for the acoustic limit, else the flow limit on max(vmax, u_ref).
+
+    ``visc_eig``: largest |eigenvalue| (1/s) of the viscous operator, 0 without viscosity.
+    """
+    out = {}
+    if c0 is not None:
+        out["acoustic"] = cfl * h / (c0 + vmax)
+    else:
+        u = max(vmax, u_ref or 0.0)
+        if u > 0.0:
+            out["flow"] = cfl * h / u
+    if visc_eig > 0.0:
+        out["viscous"] = VISCOUS_C / visc_eig
+    if fmax > 0.0:
+        out["force"] = FORCE_C * math.sqrt(h / fmax)
+    return out
+
+
+def stable_dt(**kw):
+    """(dt, name of the limiting criterion) from :func:`limits`."""
+    lim = limits(**kw)
+    name = min(lim, key=lim.get)
+    return lim[name], name

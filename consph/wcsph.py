@@ -1,0 +1,166 @@
+"""Weakly compressible SPH: the predictor-corrector of the seed notes (CEHINAV-SPH).
+
+One step (seed notes, "Predictor-corrector time discretization"):
+
+1. predictor   r^{n+1} = r^n + dt v^n + dt^2/2 f^n,  v^{n+1/2} = v^n + dt f^n,
+               rho^{n+1/2} = rho^n + dt (drho/dt)^n
+2. EOS         p = Tait(rho^{n+1/2})                      (seed step 3)
+3. RATES       f^{n+1/2}, (drho/dt)^{n+1/2} at the predicted state
+4. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n), rho likewise
+
+References
+----------
+- Monaghan, J.J. (1994), Simulating free surface flows with SPH, J. Comput. Phys. 110, 399-406.
+- Morris, J.P., Fox, P.J. & Zhu, Y. (1997), J. Comput. Phys. 136, 214-226.
+- Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import timestep
+from .boundaries import extrapolate_walls
+from .diagnostics import check_state
+from .eos import Tait, pressure_from_density
+from .errors import ParameterError, check_range
+from .integrate import correct, max_norm, predict
+from .neighbours import VerletList
+from .rates import fluid_rates, viscous_eigenvalue
+from .scene import ArtificialViscosity, DensityDiffusion, Viscosity, Walls
+
+
+@dataclass(frozen=True)
+class WCSPHParams:
+    """Scheme parameters.
+
+    c0 : sound speed (m/s), > 0        gamma : Tait exponent (7 for water)
+    cfl : acoustic Courant number C in (0, 1]
+    dt : forced time step (s) or None (adaptive, min of the limits of consph.timestep)
+    rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
+    skin : Verlet skin as a fraction of the kernel support, >= 0
+    """
+    c0: float
+    gamma: float = 7.0
+    cfl: float = 0.25
+    dt: float | None = None
+    rho_err_bound: float = 0.1
+    skin: float = 0.1
+
+    def __post_init__(self):
+        Tait(1.0, self.c0, self.gamma)
+        check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
+        if self.dt is not None:
+            check_range("dt", self.dt, 0.0, lo_open=True)
+        check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
+        check_range("skin", self.skin, 0.0, 1.0)
+
+
+class WCSPH:
+    """The integrator; owns the state (``x, v, rho, p``) of a :class:`~consph.scene.Scene`."""
+
+    name = "wcsph"
+
+    def __init__(self, scene, params):
+        self.scene, self.params = scene, params
+        pa = scene.particles
+        self.x = scene.wrapped(pa.x)
+        self.v, self.rho, self.p, self.m, self.kind = pa.v.copy(), pa.rho.copy(), pa.p.copy(), pa.m.copy(), pa.kind
+        self.nf = pa.n_fluid
+        self.t, self.n_steps = 0.0, 0
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
+        self.eos = Tait(scene.rho0, params.c0, params.gamma).as_array()
+        self._terms(scene)
+        self.vg = self.v.copy()                   # no-slip ghost velocities of wall rows
+        self.f = np.zeros((self.nf, scene.dim))   # f^n
+        self.drho = np.zeros(self.nf)             # (drho/dt)^n
+        self._f_new, self._drho_new = np.zeros_like(self.f), np.zeros_like(self.drho)
+        self.rates(self.f, self.drho)
+        self.visc_eig = self._viscous_eigenvalue()
+        self._check_forced_dt()
+
+    def _terms(self, scene):
+        """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
+        visc = scene.term(Viscosity)
+        av = scene.term(ArtificialViscosity)
+        dd = scene.term(DensityDiffusion)
+        self.nu = visc.nu if visc else 0.0
+        mu = np.array([scene.rho0 * visc.nu]) if visc and visc.nu > 0 else None
+        self._visc = mu if visc and visc.form == "monaghan" else None
+        self._morris = mu if visc and visc.form == "morris" else None
+        self._av = np.array([av.alpha, self.params.c0]) if av and av.alpha > 0 else None
+        self._dd = np.array([dd.delta, self.params.c0]) if dd and dd.delta > 0 else None
+        self._body = scene.body_acceleration()
+        self._walls = scene.has(Walls)
+        self._pressure = np.zeros(1)
+
+    def rates(self, f, drho):
+        """Seed steps 2-3: EOS, wall extrapolation, RATES at the current state, into f, drho."""
+        s = self.scene
+        nl = self.neighbours.update(self.x)
+        pressure_from_density(self.rho, self.nf, self.eos, self.p)
+        if self._walls:
+            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
+                              nl.dist, self.v, self.rho, self.p, self._body, self.eos, self.vg)
+        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
+                    self.v, self.vg, self.rho, self.p, self.m, self._pressure, self._visc, self._morris, self._av,
+                    self._body, self._dd, None, f, drho)
+
+    def _viscous_eigenvalue(self):
+        if self._visc is None and self._morris is None:
+            return 0.0
+        s, nl = self.scene, self.neighbours.nl
+
+        def ghost(u):
+            vg = np.zeros_like(u)
+            if self._walls:
+                extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
+                                  nl.dist, u, self.rho.copy(), self.p.copy(), None, None, vg)
+            return vg
+        return viscous_eigenvalue(self.nf, s.kernel.kid, s.h, s.kernel.support, nl, ghost, self.m, self.rho,
+                                  self._visc, self._morris, s.dim)
+
+    def dt_limits(self):
+        """The stability limits (s) at the current state."""
+        vmax = max_norm(self.v, self.nf)
+        fmax = max_norm(self.f, self.nf)
+        return timestep.limits(h=self.scene.h, cfl=self.params.cfl, visc_eig=self.visc_eig, fmax=fmax,
+                               c0=self.params.c0, vmax=vmax)
+
+    def stable_dt(self):
+        """Forced dt if given, else the smallest limit."""
+        if self.params.dt is not None:
+            return self.params.dt
+        return min(self.dt_limits().values())
+
+    def _check_forced_dt(self):
+        if self.params.dt is None:
+            return
+        lim = self.dt_limits()
+        name = min(lim, key=lim.get)
+        if self.params.dt > lim[name]:
+            raise ParameterError("dt", self.params.dt, f"<= the {name} stability limit {lim[name]:.4g} s")
+
+    def step(self, dt):
+        """Advance by ``dt`` (s)."""
+        b = self.scene.box
+        # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n, rho^{n+1/2}
+        predict(self.nf, dt, self.x, self.v, self.f, self.rho, self.drho, self.kind, b.lo, b.length, b.periodic)
+        # 2-3. EOS p(rho^{n+1/2}); RATES f^{n+1/2}, (drho/dt)^{n+1/2}
+        self.rates(self._f_new, self._drho_new)
+        # 4. corrector: v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n), rho^{n+1} likewise
+        correct(self.nf, dt, self.v, self.f, self._f_new, self.rho, self.drho, self._drho_new)
+        self.t += dt
+        self.n_steps += 1
+        return check_state(self.x, self.v, self.rho, self.nf, b, self.scene.rho0,
+                           self.params.rho_err_bound, self.n_steps, self.t)
+
+    def pressure(self):
+        """Pressure (Pa) of every particle at the current state."""
+        pressure_from_density(self.rho, self.nf, self.eos, self.p)
+        return self.p
+
+    def resolved(self):
+        """Scheme parameters resolved for this scene, for metrics.json."""
+        return {"c0": self.params.c0, "gamma": self.params.gamma, "h": self.scene.h, "dx": self.scene.dx,
+                "rho0": self.scene.rho0, "kernel": self.scene.kernel.name, "skin": self.params.skin,
+                "terms": [type(t).__name__ for t in self.scene.terms]}
