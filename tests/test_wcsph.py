@@ -1,0 +1,205 @@
+"""Physics of the WCSPH integrator: the seed's slips settled by tests, invariants, order."""
+import numba
+import numpy as np
+import pytest
+
+from conftest import periodic_box
+from consph import scene as sc
+from consph.cases import CASES
+from consph.diagnostics import kinetic_energy, momentum
+from consph.kernels import KERNELS
+from consph.neighbours import Box, build
+from consph.particles import lattice
+from consph.rates import fluid_rates
+from consph.simulate import make_wcsph
+from consph.wcsph import WCSPH, WCSPHParams
+
+
+def test_free_fall_is_exact_with_dt2_over_2():
+    """Isolated particles under gravity: r = r0 + v0 t + g t^2/2 to rounding (the seed's dt/2 f^n is not)."""
+    b = sc.SceneBuilder(dim=2, dx=1.0, rho0=1000.0)
+    x0 = np.array([[0.0, 50.0], [10.0, 60.0], [20.0, 70.0]])
+    b.add_particles(x0, v=(1.0, 2.0))
+    s = b.build(box=([-100.0, -100.0], [100.0, 100.0]), periodic=(False, False),
+                terms=[sc.Gravity((0.0, -9.81))], h_factor=1.3, kernel="cubic_spline", u_ref=10.0)
+    sim = WCSPH(s, WCSPHParams(c0=10.0, dt=1e-2))
+    for _ in range(100):
+        sim.step(1e-2)
+    t = sim.t
+    exact = x0 + np.array([1.0, 2.0]) * t + 0.5 * np.array([0.0, -9.81]) * t * t
+    assert np.max(np.abs(sim.x - exact)) < 1e-11
+    assert np.allclose(sim.v, [1.0, 2.0 - 9.81 * t], atol=1e-12)
+
+
+def _vortex_scene(n=12):
+    s = periodic_box(n=n, terms=[sc.Viscosity(0.01)], u_ref=0.1)
+    return s
+
+
+def _run_vortex(dt, t_end, n=12):
+    s = _vortex_scene(n)
+    sim = WCSPH(s, WCSPHParams(c0=1.0, dt=dt))
+    x = sim.x
+    k = 2 * np.pi
+    sim.v[:, 0] = -0.1 * np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])
+    sim.v[:, 1] = 0.1 * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])
+    sim.rates(sim.f, sim.drho)
+    nsteps = int(round(t_end / dt))
+    for _ in range(nsteps):
+        sim.step(dt)
+    return sim
+
+
+def test_temporal_order_is_two():
+    """Errors against a dt/16 reference fall 4x per halving of dt (observed order ~2)."""
+    T, dt0 = 0.2, 0.01
+    ref = _run_vortex(dt0 / 16, T)
+    errs = []
+    for f in (1, 2, 4):
+        sim = _run_vortex(dt0 / f, T)
+        errs.append(np.sqrt(np.mean((sim.v - ref.v) ** 2) + np.mean((sim.x - ref.x) ** 2)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 1.8) and np.all(orders < 2.3), orders
+
+
+@pytest.mark.parametrize("form", ["monaghan", "morris"])
+def test_viscosity_dissipates_kinetic_energy(form):
+    """A shear wave decays monotonically at about exp(-2 nu k^2 t); the wrong sign would grow it."""
+    nu = 0.01
+    s = periodic_box(n=16, terms=[sc.Viscosity(nu, form)], u_ref=0.01)
+    sim = WCSPH(s, WCSPHParams(c0=0.1))
+    k = 2 * np.pi
+    sim.v[:, 0] = 0.01 * np.sin(k * sim.x[:, 1])
+    sim.rates(sim.f, sim.drho)
+    e = [kinetic_energy(sim.v, sim.m, sim.nf)]
+    while sim.t < 0.5:
+        sim.step(sim.stable_dt())
+        e.append(kinetic_energy(sim.v, sim.m, sim.nf))
+    e = np.array(e)
+    assert np.all(np.diff(e) < 0.0)
+    rate = -np.log(e[-1] / e[0]) / sim.t
+    # lattice sums of the two forms differ (monaghan 0.87, morris 1.01 at h = 1.3 dx)
+    assert 0.8 * 2 * nu * k * k < rate < 1.1 * 2 * nu * k * k
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("form", ["monaghan", "morris"])
+def test_viscous_operator_is_nu_laplacian(dim, form):
+    """On a lattice with h = 2 dx both forms give nu d2v/dy2 within 5 %: 2(d+2) is 8 in 2D and 10 in 3D."""
+    k = KERNELS["cubic_spline"]
+    h = 2.0
+    r = int(np.ceil(k.support * h)) + 1
+    x = lattice([-r - 0.5] * dim, [r + 0.5] * dim, 1.0)
+    c = int(np.argmin((x ** 2).sum(1)))
+    x = x[np.r_[c, np.delete(np.arange(len(x)), c)]]
+    nl = build(x, Box.make([-r - 1.0] * dim, [r + 1.0] * dim, [False] * dim), k.support * h)
+    v = np.zeros_like(x)
+    v[:, 0] = x[:, 1] ** 2            # d2 v_x / dy2 = 2
+    n = len(x)
+    acc, drho = np.zeros((1, dim)), np.zeros(1)
+    mu = np.array([1.0])              # with m = rho = 1: nu = 1
+    monaghan, morris = (mu, None) if form == "monaghan" else (None, mu)
+    fluid_rates(1, k.kid, h, k.support, nl.offsets, nl.indices, nl.rij, nl.dist, v, v, np.ones(n),
+                np.zeros(n), np.ones(n), None, monaghan, morris, None, None, None, None, acc, drho)
+    assert abs(acc[0, 0] / 2.0 - 1.0) < 0.05
+    assert np.all(np.abs(acc[0, 1:]) < 1e-12)
+
+
+def _random_box(rng, terms, n=12):
+    s = periodic_box(n=n, terms=terms, u_ref=0.1)
+    sim = WCSPH(s, WCSPHParams(c0=1.0))
+    sim.x[:] = s.wrapped(sim.x + 0.1 * s.dx * rng.standard_normal(sim.x.shape))
+    sim.v[:] = 0.05 * rng.standard_normal(sim.v.shape)
+    sim.rates(sim.f, sim.drho)
+    return sim
+
+
+def test_momentum_conserved_in_periodic_box(rng):
+    terms = [sc.Viscosity(1e-3), sc.ArtificialViscosity(0.1), sc.DensityDiffusion(0.1)]
+    sim = _random_box(rng, terms)
+    p0 = momentum(sim.v, sim.m, sim.nf)
+    scale = np.sum(sim.m * np.abs(sim.v).sum(1))
+    for _ in range(30):
+        sim.step(sim.stable_dt())
+    assert np.max(np.abs(momentum(sim.v, sim.m, sim.nf) - p0)) < 1e-12 * scale
+
+
+def test_momentum_changes_by_body_force_only(rng):
+    g = np.array([0.3, -0.2])
+    sim = _random_box(rng, [sc.Viscosity(1e-3), sc.BodyForce(tuple(g))])
+    p0 = momentum(sim.v, sim.m, sim.nf)
+    for _ in range(30):
+        sim.step(sim.stable_dt())
+    expected = p0 + sim.m[:sim.nf].sum() * g * sim.t
+    assert np.max(np.abs(momentum(sim.v, sim.m, sim.nf) - expected)) < 1e-11 * np.abs(expected).max()
+
+
+def test_total_mass_conserved_by_density_diffusion(rng):
+    """sum_a V_a drho_a/dt = 0 for the antisymmetric delta-SPH flux (equal volumes)."""
+    sim = _random_box(rng, [sc.DensityDiffusion(0.5)])
+    sim.v[:] = 0.0                      # continuity off: only the diffusion flux remains
+    sim.rho[:] = 1000.0 * (1 + 0.01 * rng.standard_normal(sim.nf))
+    sim.rates(sim.f, sim.drho)
+    flux = sim.m / sim.rho * sim.drho
+    assert np.abs(flux).max() > 0.0
+    assert abs(np.sum(flux)) < 1e-12 * np.sum(np.abs(flux))
+
+
+def test_uniform_flow_stays_uniform():
+    s = periodic_box(n=12, terms=[sc.Viscosity(1e-3), sc.ArtificialViscosity(0.1)], u_ref=0.1)
+    sim = WCSPH(s, WCSPHParams(c0=1.0))
+    sim.v[:] = [0.1, -0.03]
+    sim.rates(sim.f, sim.drho)
+    for _ in range(40):
+        sim.step(sim.stable_dt())
+    assert np.max(np.abs(sim.v - [0.1, -0.03])) < 1e-13
+    assert np.max(np.abs(sim.rho - 1000.0)) < 1e-9
+
+
+@pytest.mark.parametrize("case", ["poiseuille", "couette"])
+def test_channel_matches_morris_solution(case):
+    c = CASES[case]
+    p = c.Params()
+    sim = make_wcsph(c.scene(p, 20), p)
+    while sim.t < 0.1 - 1e-12:
+        sim.step(min(sim.stable_dt(), 0.1 - sim.t))
+    err = c.measure(sim, p)
+    assert err[f"L2_vx_rel_t{sim.t:.6g}"] < 0.01
+
+
+def test_three_dimensional_channel_runs():
+    """3D from the same code path: a channel periodic in x and z, walls in y."""
+    dx = 0.1
+    b = sc.SceneBuilder(dim=3, dx=dx, rho0=1000.0)
+    b.add_block([0, 0, 0], [0.8, 1.0, 0.8])
+    b.add_block([0, -0.3, 0], [0.8, 0.0, 0.8], kind=1)
+    b.add_block([0, 1.0, 0], [0.8, 1.3, 0.8], kind=1)
+    s = b.build(box=([0, -0.3, 0], [0.8, 1.3, 0.8]), periodic=(True, False, True),
+                terms=[sc.Viscosity(0.01, "morris"), sc.BodyForce((0.1, 0.0, 0.0)), sc.Walls()],
+                h_factor=1.3, kernel="wendland_c2", u_ref=0.1)
+    sim = WCSPH(s, WCSPHParams(c0=1.0))
+    for _ in range(20):
+        sim.step(sim.stable_dt())
+    vx, y = sim.v[:sim.nf, 0], sim.x[:sim.nf, 1]
+    centre, near_wall = vx[np.abs(y - 0.55) < 0.01].mean(), vx[y < 0.1].mean()
+    assert centre > near_wall > 0.0                       # no-slip walls slow the fluid
+    bottom, top = vx[np.abs(y - 0.05) < 0.01], vx[np.abs(y - 0.95) < 0.01]
+    assert bottom.size == top.size == 64 and np.isclose(bottom.mean(), top.mean(), rtol=1e-6)   # symmetric profile
+    assert np.max(np.abs(sim.v[:sim.nf, 1:])) < 1e-2 * vx.max()     # weakly compressible: small cross-flow
+
+
+def test_one_and_two_threads_bit_identical():
+    c = CASES["couette"]
+    p = c.Params()
+    out = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        try:
+            sim = make_wcsph(c.scene(p, 12), p)
+            for _ in range(25):
+                sim.step(sim.stable_dt())
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        out.append((sim.x.copy(), sim.v.copy(), sim.rho.copy()))
+    for a, b in zip(*out):
+        assert np.array_equal(a, b)
