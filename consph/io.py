@@ -88,5 +88,5 @@ class VtkSeries:
         self.files.append((path, sim.t))
         group = VtkGroup(os.path.join(self.dir, self.name))
         for f, t in self.files:
-            group.addFile(filepath=os.path.relpath(f, self.dir), sim_time=t)
+            group.addFile(filepath=f, sim_time=t)
         group.save()

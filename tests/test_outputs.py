@@ -1,0 +1,40 @@
+"""What a run writes: metrics.json, final.npz, the VTU series; the CLI is thin."""
+import json
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from consph.cli import main, parse_value
+
+
+def test_run_writes_documented_outputs(tmp_path):
+    out = str(tmp_path)
+    assert main(["run", "poiseuille", "--resolution", "10", "--t-end", "0.05", "--out", out,
+                 "--set", "vtk_every=20", "--quiet"]) == 0
+    m = json.load(open(os.path.join(out, "metrics.json")))
+    for key in ("case", "scheme", "dim", "n_fluid", "n_wall", "n_steps", "dt", "t_end", "wall_time_s",
+                "particle_steps_per_s", "errors", "headline_error", "params", "provenance"):
+        assert key in m, key
+    assert m["headline_error"] in m["errors"] and m["errors"]["L2_vx_rel_t0.02"] > 0
+    assert m["params"]["kernel"] == "cubic_spline" and m["params"]["c0"] > 0 and m["params"]["resolution"] == 10
+    assert m["provenance"]["numba"] and m["provenance"]["threads"] >= 1
+    assert np.isclose(m["particle_steps_per_s"], m["n_fluid"] * m["n_steps"] / m["wall_time_s"])
+    d = np.load(os.path.join(out, "final.npz"))
+    n = m["n_fluid"] + m["n_wall"]
+    assert d["x"].shape == (n, 2) and d["v"].shape == (n, 2) and d["kind"].shape == (n,)
+    assert set(np.unique(d["kind"])) == {0, 1} and np.isclose(float(d["t"]), 0.05)
+    pvd = ET.parse(os.path.join(out, "vtk", "particles.pvd")).getroot()
+    files = [e.get("file") for e in pvd.iter("DataSet")]
+    assert len(files) >= 3 and all(os.path.exists(os.path.join(out, "vtk", f)) for f in files)
+
+
+def test_cases_lists_both_channels(capsys):
+    assert main(["cases"]) == 0
+    text = capsys.readouterr().out
+    assert "poiseuille" in text and "couette" in text
+
+
+def test_set_values():
+    assert parse_value("3") == 3 and parse_value("1e-4") == 1e-4 and parse_value("wendland_c2") == "wendland_c2"
+    assert parse_value("[0.01,0.1,0.267]") == [0.01, 0.1, 0.267]
