@@ -1,0 +1,435 @@
+"""Constrained (Lagrange-multiplier) incompressible SPH on the seed's predictor-corrector.
+
+The density constraints sigma_j = rho_j / rho0 - 1 = 0 of every fluid particle
+(Ellero, Serrano & Espanol 2007, Eq. 20; see :mod:`consph.constraints`) are
+enforced by multipliers lam_j whose force on particle i is
+-(1/m_i) sum_j lam_j grad_i sigma_j (Ellero et al. 2007, Eq. 21; Bodin, Lacoursiere
+& Servin 2012, Sec. 3).  One step:
+
+1. predictor   r^{n+1} = r^n + dt v^n + dt^2/2 f^n,  v^{n+1/2} = v^n + dt f^n
+2. RATES       f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n)   (constraint force with lam^n)
+3. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n)
+4. SOLVE       r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j,
+               v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j   (seed form),
+               then (velocity = "rattle") v'' = v' + (2/dt) sum_j Omega_ij mu_j with J v'' = 0.
+
+**lam is accumulated: the solve's unknown is an increment.**  f^n, and hence the
+predictor and RATES, already carry the constraint force of lam^n, so the solve
+finds only the increment dlam over what f(lam^n) applied, and
+lam^{n+1} = lam^n + dlam.  A still water column in equilibrium has sigma = 0 after
+the predictor, so dlam = 0 and its pressure is not applied twice (a total-lam
+solve would add the hydrostatic impulse on top of the force already in f^n).
+After the solve f^n is updated to carry lam^{n+1}: f += (2/dt^2) (r' - r^{n+1}),
+which is exactly -(1/m_i) (J^T dlam)_i.
+
+Linearising sigma(r') = sigma(r^{n+1}) + J (r' - r^{n+1}) = sigma - A dlam with
+A = (dt^2/2) J M^-1 J^T gives A dlam = sigma.  Gauss-Newton outer iterations
+re-evaluate sigma (and J) at the corrected positions and solve again until
+max |sigma| <= tol (``tol``); after ``max_iter`` iterations RunFailed is raised.
+With a free surface (scene.has(FreeSurface)) the constraints are unilateral: the
+total multiplier mu = lam + dlam satisfies mu >= 0, sigma' <= 0, mu_j sigma'_j = 0,
+a bound-constrained QP in mu with s = sigma + A lam (see :mod:`consph.solvers`).
+
+Velocity correction.  The seed form kicks the velocity by (2/dt) dr, twice the
+position correction per unit time.  For a velocity field that compresses the
+fluid (J v > 0) the predictor makes sigma ~ dt J v, the solve returns
+dr with J dr = -dt J v, and the seed kick changes J v by -2 J v: the divergence is
+reversed (approach turns into separation), not removed (tests/test_constrained.py
+measures J v' / J v = -1.0).  ``velocity = "rattle"`` (default) adds the RATTLE
+velocity projection (Andersen 1983): A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu,
+so J v'' = 0 (measured J v'' / J v ~ 1e-5, the CG tolerance).  With a free surface
+the projection is unilateral with the gap: (dt/2) (J v'')_j <= -min(sigma_j, 0)/2.
+
+Pressure.  Comparing the constraint force -(lam_a m_b / m_a + lam_b)/rho0 grad_a W_ab
+(consph.pairs.constraint_force) with the SPH pressure force
+-m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab at rho = rho0 gives
+p_j = lam_j rho0 / m_j (Pa); wall pressures are extrapolated from the fluid
+(Adami, Hu & Adams 2012, Eq. 27).  In fully periodic scenes lam (so p) is defined
+up to a constant (its mean is projected out).
+
+References
+----------
+- Ellero, M., Serrano, M. & Espanol, P. (2007), Incompressible smoothed particle
+  hydrodynamics, J. Comput. Phys. 226, 1731-1752.
+- Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526.
+- Andersen, H.C. (1983), Rattle: a "velocity" version of the Shake algorithm for
+  molecular dynamics calculations, J. Comput. Phys. 52, 24-34.
+- Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
+"""
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from . import timestep
+from .boundaries import extrapolate_walls
+from .constraints import density, j_u, jt_lam, reference_density
+from .diagnostics import check_state
+from .errors import ParameterError, RunFailed, check_range
+from .integrate import correct, max_norm, predict
+from .neighbours import VerletList
+from .rates import fluid_rates, viscous_eigenvalue
+from .scene import FreeSurface, Viscosity, Walls
+from .solvers import Operator, cg, mprgp, osqp_solve
+
+VELOCITY_MODES = ("rattle", "seed")
+QP_SOLVERS = ("auto", "osqp", "mprgp")
+OSQP_MAX_N = 1000       # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
+CG_FRACTION = 0.25      # inner solves stop at max |linear residual| <= CG_FRACTION * tol
+
+
+@dataclass(frozen=True)
+class ConstrainedParams:
+    """Scheme parameters.
+
+    cfl : flow Courant number in (0, 1]          dt : forced time step (s) or None (adaptive)
+    tol : max |sigma| after the solve, [1e-12, 0.1]
+    max_iter : Gauss-Newton iteration limit, 1 .. 1000
+    cg_max_iter : inner CG / MPRGP iteration limit, 1 .. 10^6
+    rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
+    skin : Verlet skin as a fraction of the kernel support, >= 0
+    velocity : "rattle" (projection, default) or "seed" (the seed's (2/dt) Omega lam kick only)
+    unilateral : None (auto: True iff the scene has FreeSurface), True or False
+    qp_solver : "auto", "osqp" or "mprgp" (unilateral solves)
+    warm_start : warm-start the first CG solve of a step from the previous step's increment
+    """
+    cfl: float = 0.25
+    dt: float | None = None
+    tol: float = 1e-4
+    max_iter: int = 20
+    cg_max_iter: int = 5000
+    rho_err_bound: float = 0.1
+    skin: float = 0.1
+    velocity: str = "rattle"
+    unilateral: bool | None = None
+    qp_solver: str = "auto"
+    warm_start: bool = True
+
+    def __post_init__(self):
+        check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
+        if self.dt is not None:
+            check_range("dt", self.dt, 0.0, lo_open=True)
+        check_range("tol", self.tol, 1e-12, 0.1)
+        for name, hi in (("max_iter", 1000), ("cg_max_iter", 10 ** 6)):
+            val = getattr(self, name)
+            check_range(name, val, 1, hi)
+            if int(val) != val:
+                raise ParameterError(name, val, "an integer")
+        check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
+        check_range("skin", self.skin, 0.0, 1.0)
+        if self.velocity not in VELOCITY_MODES:
+            raise ParameterError("velocity", self.velocity, "one of " + ", ".join(VELOCITY_MODES))
+        if self.unilateral not in (None, True, False):
+            raise ParameterError("unilateral", self.unilateral, "None, True or False")
+        if self.qp_solver not in QP_SOLVERS:
+            raise ParameterError("qp_solver", self.qp_solver, "one of " + ", ".join(QP_SOLVERS))
+
+
+@njit(cache=True, parallel=True)
+def _displace(nf, coef, m, jtl, x, dr, lo, length, periodic):
+    """r_i += dr_i with dr_i = -(coef / m_i) (J^T dlam)_i = sum_j Omega_ij dlam_j; wrap periodic axes."""
+    dim = x.shape[1]
+    for i in prange(nf):
+        for d in range(dim):
+            e = -coef / m[i] * jtl[i, d]
+            dr[i, d] += e
+            x[i, d] += e
+            if periodic[d]:
+                x[i, d] = lo[d] + (x[i, d] - lo[d]) % length[d]
+
+
+@njit(cache=True, parallel=True)
+def _kick(nf, a, dr, out):
+    """out += a dr on fluid rows."""
+    for i in prange(nf):
+        for d in range(out.shape[1]):
+            out[i, d] += a * dr[i, d]
+
+
+class Constrained:
+    """The constrained integrator; owns the state (``x, v, rho, p``) of a Scene.
+
+    Same interface as :class:`consph.wcsph.WCSPH`.  ``lam`` (N + 1,) holds the
+    multipliers (J, per metre of depth in 2D; 0 for wall rows) and, last, the
+    constraint rest density rho0 (kg/m^3), the layout fluid_rates expects.
+    """
+
+    name = "constrained"
+
+    def __init__(self, scene, params):
+        self.scene, self.params = scene, params
+        pa = scene.particles
+        self.x = scene.wrapped(pa.x)
+        self.v, self.p, self.m, self.kind = pa.v.copy(), pa.p.copy(), pa.m.copy(), pa.kind
+        self.nf = nf = pa.n_fluid
+        self.t, self.n_steps = 0.0, 0
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
+        nl = self.neighbours.update(self.x)
+        self.rho0 = reference_density(scene, nl, self.m)
+        self.rho = np.full(pa.n, self.rho0)
+        density(nf, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nf])
+        self.lam = np.zeros(pa.n + 1)
+        self.lam[-1] = self.rho0
+        has_fs = scene.has(FreeSurface)
+        if params.unilateral and not has_fs:
+            raise ParameterError("unilateral", True, "only for scenes that declare FreeSurface()")
+        self.unilateral = has_fs if params.unilateral is None else bool(params.unilateral)
+        self.project = bool(np.all(scene.box.periodic)) and pa.n == nf
+        self._terms(scene)
+        self.vg = self.v.copy()
+        self.f = np.zeros((nf, scene.dim))
+        self._f_new = np.zeros_like(self.f)
+        self._drho = np.zeros(nf)
+        self._dr = np.zeros((nf, scene.dim))
+        self._tmp = np.zeros((nf, scene.dim))
+        self._dlam_prev = np.zeros(nf)
+        self.rates(self.f)
+        self.visc_eig = self._viscous_eigenvalue()
+        self._check_forced_dt()
+        self.last = {}
+        self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
+        self._log = None
+
+    # ------------------------------------------------------------------ setup
+    def _terms(self, scene):
+        """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
+        visc = scene.term(Viscosity)
+        self.nu = visc.nu if visc else 0.0
+        mu = np.array([self.rho0 * visc.nu]) if visc and visc.nu > 0 else None
+        self._visc = mu if visc and visc.form == "monaghan" else None
+        self._morris = mu if visc and visc.form == "morris" else None
+        self._body = scene.body_acceleration()
+        self._walls = scene.has(Walls)
+
+    def rates(self, f):
+        """RATES at the current state with the constraint force of the current lam, into f."""
+        s = self.scene
+        nl = self.neighbours.update(self.x)
+        if self._walls:
+            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
+                              nl.dist, self.v, self.rho, self.p, None, None, self.vg)
+        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
+                    self.v, self.vg, self.rho, self.p, self.m, None, self._visc, self._morris, None,
+                    self._body, None, self.lam, f, self._drho)
+
+    def _viscous_eigenvalue(self):
+        if self._visc is None and self._morris is None:
+            return 0.0
+        s, nl = self.scene, self.neighbours.nl
+
+        def ghost(u):
+            vg = np.zeros_like(u)
+            if self._walls:
+                extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
+                                  nl.dist, u, self.rho.copy(), self.p.copy(), None, None, vg)
+            return vg
+        return viscous_eigenvalue(self.nf, s.kernel.kid, s.h, s.kernel.support, nl, ghost, self.m, self.rho,
+                                  self._visc, self._morris, s.dim)
+
+    # ------------------------------------------------------------------ time step
+    def dt_limits(self):
+        """Flow CFL on max(|v|max, u_ref), viscous and force limits (s); no sound speed."""
+        vmax = max_norm(self.v, self.nf)
+        fmax = max_norm(self.f, self.nf)
+        return timestep.limits(h=self.scene.h, cfl=self.params.cfl, visc_eig=self.visc_eig, fmax=fmax,
+                               c0=None, vmax=vmax, u_ref=self.scene.u_ref)
+
+    def stable_dt(self):
+        """Forced dt if given, else the smallest limit."""
+        if self.params.dt is not None:
+            return self.params.dt
+        return min(self.dt_limits().values())
+
+    def _check_forced_dt(self):
+        if self.params.dt is None:
+            return
+        lim = self.dt_limits()
+        name = min(lim, key=lim.get)
+        if self.params.dt > lim[name]:
+            raise ParameterError("dt", self.params.dt, f"<= the {name} stability limit {lim[name]:.4g} s")
+
+    # ------------------------------------------------------------------ the step
+    def step(self, dt):
+        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid."""
+        b = self.scene.box
+        # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n (f^n carries lam^n)
+        predict(self.nf, dt, self.x, self.v, self.f, self.rho, None, self.kind, b.lo, b.length, b.periodic)
+        # 2. RATES: f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n), constraint force -(1/m_i) sum_j lam_j grad_i sigma_j
+        self.rates(self._f_new)
+        # 3. corrector: v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n); f^n <- f^{n+1/2}
+        correct(self.nf, dt, self.v, self.f, self._f_new, self.rho, None, None)
+        # 4. SOLVE: A dlam = sigma, A = (dt^2/2) J M^-1 J^T; r' = r + Omega dlam, v' = v + (2/dt) Omega dlam,
+        #    lam^{n+1} = lam^n + dlam, f^n += -(1/m) J^T dlam; RATTLE: A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu
+        self.solve(dt)
+        self.t += dt
+        self.n_steps += 1
+        return check_state(self.x, self.v, self.rho, self.nf, b, self.rho0,
+                           self.params.rho_err_bound, self.n_steps, self.t)
+
+    def _residual(self, sigma):
+        """Constraint violation: max |sigma| (equality; mean removed in fully periodic scenes), or
+        max(max sigma^+, max over lam_j > 0 of |sigma_j|) (unilateral)."""
+        if self.unilateral:
+            act = self.lam[:self.nf] > 0.0
+            r = max(0.0, float(sigma.max()))
+            return max(r, float(np.abs(sigma[act]).max())) if act.any() else r
+        if self.project:
+            return float(np.abs(sigma - sigma.mean()).max())
+        return float(np.abs(sigma).max())
+
+    def _operator(self, nl, coef):
+        s = self.scene
+        return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project)
+
+    def _qp(self, op, svec, x, tol):
+        """Bound-constrained QP min 1/2 x A x - s x, x >= 0, in place on x; returns iterations."""
+        solver = self.params.qp_solver
+        if solver == "auto":
+            solver = "osqp" if self.nf <= OSQP_MAX_N else "mprgp"
+        self.stats["qp_solver"] = solver
+        if solver == "osqp":
+            nl = self.neighbours.nl
+            from .constraints import jacobian
+            J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim)
+            sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol))
+            x[:] = sol
+            return int(info.iter)
+        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter)
+        return it
+
+    def solve(self, dt):
+        """Stage 4 (see the module docstring): Gauss-Newton projection, velocity correction."""
+        t0 = time.perf_counter()
+        s, prm, nf = self.scene, self.params, self.nf
+        b = s.box
+        coef = 0.5 * dt * dt
+        lam = self.lam[:nf]
+        self._dr[:] = 0.0
+        dlam_step = np.zeros(nf)
+        res0, res, k, cg_its, active = None, None, 0, 0, 0
+        tol_in = CG_FRACTION * prm.tol
+        while True:
+            nl = self.neighbours.update(self.x)
+            density(nf, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nf])
+            sigma = self.rho[:nf] / self.rho0 - 1.0
+            res = self._residual(sigma)
+            res0 = res if res0 is None else res0
+            if res <= prm.tol:
+                break
+            if k == prm.max_iter:
+                raise RunFailed("constraint solve", self.n_steps + 1, self.t + dt, None,
+                                f"max residual {res:.3g} > tol {prm.tol:g} after {k} Gauss-Newton iterations "
+                                f"({cg_its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
+            op = self._operator(nl, coef)
+            if self.unilateral:
+                svec = sigma + op.matvec(lam)           # s = sigma + A lam: sigma without lam's effect
+                mu = lam.copy()
+                cg_its += self._qp(op, svec, mu, tol_in)
+                d = mu - lam
+            else:
+                d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nf)
+                it, _ = cg(op, sigma, d, tol_in, prm.cg_max_iter)
+                cg_its += it
+            # r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2/(2 m_i)) grad_i sigma_j
+            jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+                   self.m, self.rho0, d, self._tmp)
+            _displace(nf, coef, self.m, self._tmp, self.x, self._dr, b.lo, b.length, b.periodic)
+            lam += d
+            dlam_step += d
+            if k == 0:
+                self._dlam_prev[:] = d
+            k += 1
+        # seed velocity correction v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j; f^n carries lam^{n+1}
+        _kick(nf, 2.0 / dt, self._dr, self.v)
+        _kick(nf, 2.0 / (dt * dt), self._dr, self.f)
+        vel_its = 0
+        if prm.velocity == "rattle":
+            vel_its = self._project_velocity(dt, sigma)
+        if self.unilateral:
+            active = int(np.count_nonzero(lam > 0.0))
+        el = time.perf_counter() - t0
+        self.last = dict(step=self.n_steps + 1, t=self.t + dt, dt=dt, residual_before=res0, residual_after=res,
+                         gn_iters=k, cg_iters=cg_its, vel_iters=vel_its, active=active, solve_s=el)
+        st = self.stats
+        st["gn_iters"] += k
+        st["cg_iters"] += cg_its
+        st["vel_iters"] += vel_its
+        st["solve_s"] += el
+        st["max_residual"] = max(st["max_residual"], res)
+
+    def _project_velocity(self, dt, sigma):
+        """RATTLE: A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu (unilateral with the gap -min(sigma, 0)/2)."""
+        s, prm, nf = self.scene, self.params, self.nf
+        nl = self.neighbours.nl
+        coef = 0.5 * dt * dt
+        jv = np.empty(nf)
+        j_u(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+            self.m, self.rho0, self.v, jv)
+        rhs = 0.5 * dt * jv
+        op = self._operator(nl, coef)
+        mu = np.zeros(nf)
+        if self.unilateral:
+            rhs += 0.5 * np.minimum(sigma, 0.0)
+            if not np.any(rhs > 0.0):
+                return 0
+            it = self._qp(op, rhs, mu, CG_FRACTION * prm.tol)
+        else:
+            it, _ = cg(op, rhs, mu, CG_FRACTION * prm.tol, prm.cg_max_iter)
+        jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+               self.m, self.rho0, mu, self._tmp)
+        self.v[:nf] -= dt * self._tmp / self.m[:nf, None]
+        return it
+
+    # ------------------------------------------------------------------ outputs
+    def pressure(self):
+        """Pressure (Pa): p_j = lam_j rho0 / m_j on fluid; walls extrapolated (Adami et al. 2012, Eq. 27)."""
+        nf, s = self.nf, self.scene
+        self.p[:nf] = self.lam[:nf] * self.rho0 / self.m[:nf]
+        if self._walls:
+            nl = self.neighbours.update(self.x)
+            eos = np.array([self.rho0, 1.0, 7.0])     # only to satisfy the signature: rho is a scratch copy
+            extrapolate_walls(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
+                              self.v, self.rho.copy(), self.p, self._body, eos, self.vg.copy())
+        return self.p
+
+    def resolved(self):
+        """Scheme parameters resolved for this scene, for metrics.json."""
+        prm = self.params
+        return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
+                "kernel": self.scene.kernel.name, "skin": prm.skin, "tol": prm.tol, "max_iter": prm.max_iter,
+                "velocity": prm.velocity, "unilateral": self.unilateral, "periodic_projection": self.project,
+                "terms": [type(t).__name__ for t in self.scene.terms]}
+
+    def log_step(self, out_dir):
+        """Append the last step's solver record to out_dir/steps.csv."""
+        if not self.last:
+            return
+        cols = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
+                "active", "solve_s")
+        if self._log is None:
+            self._log = open(os.path.join(out_dir, "steps.csv"), "w")
+            self._log.write(",".join(cols) + "\n")
+        self._log.write(",".join(repr(self.last[c]) for c in cols) + "\n")
+
+    def close_log(self):
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+    def summary(self):
+        """Solver statistics merged into metrics.json."""
+        n = max(self.n_steps, 1)
+        st = self.stats
+        return {"constraint_solver": dict(st, gn_iters_per_step=st["gn_iters"] / n, cg_iters_per_step=st["cg_iters"] / n,
+                                          vel_iters_per_step=st["vel_iters"] / n)}
+
+
+def make_constrained(scene, p):
+    """The constrained scheme from case parameters ``p`` (consph.cases.base.CaseParams)."""
+    kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound)
+    for name in ("max_iter", "velocity"):
+        if hasattr(p, name):
+            kw[name] = getattr(p, name)
+    return Constrained(scene, ConstrainedParams(**kw))

@@ -1,0 +1,240 @@
+"""Density constraints of incompressible SPH, their Jacobian and matrix-free products.
+
+One constraint per FLUID particle j (Ellero, Serrano & Espanol 2007, Eq. 20)::
+
+    sigma_j(r) = rho_j(r) / rho0 - 1,     rho_j = sum_k m_k W(|r_j - r_k|, h)
+
+with the self term m_j W(0) included.  Wall particles count in the sum but do not
+move and carry no constraint, so J has n_fluid rows and n_fluid * dim columns
+(column i * dim + d is coordinate d of fluid particle i).  Its entries are
+
+    grad_i sigma_j = (m_i / rho0) grad_i W_ij                 (i != j)
+    grad_j sigma_j = (1 / rho0) sum_k m_k grad_j W_jk          (k over all neighbours)
+
+with grad_i W_ij = F_ij r_ij, F_ij = (dW/dr) / r_ij, r_ij = r_i - r_j.
+
+Choice of rho0: the constraint's rest density is the *summation* density of an
+interior particle of the initial lattice (:func:`reference_density`), not the
+nominal rho0 of the scene: a lattice with spacing dx sums to a slightly different
+value, and a mismatch would push every particle at step 1.  For scenes without
+walls and with every axis periodic, every particle is interior and the mean
+initial summation density of the fluid is used.
+
+The constraint force on fluid particle a is -(1/m_a) (J^T lam)_a, whose pair form
+-(lam_a m_b / m_a + lam_b) / rho0 grad_a W_ab is :func:`consph.pairs.constraint_force`.
+
+All loops gather (each thread writes only its own rows), so 1 and 2 threads give
+identical bits.
+
+References
+----------
+- Ellero, M., Serrano, M. & Espanol, P. (2007), Incompressible smoothed particle
+  hydrodynamics, J. Comput. Phys. 226, 1731-1752.
+- Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE Trans.
+  Vis. Comput. Graph. 18(3), 516-526.
+"""
+import numpy as np
+import scipy.sparse as sp
+from numba import njit, prange
+
+from .kernels import dw_q, norm, w_q
+
+
+@njit(cache=True, parallel=True)
+def _density(nf, kid, h, support, dim, offsets, indices, dist, m, out):
+    c = norm(kid, dim, h)
+    w0 = w_q(kid, 0.0, dim)
+    rmax = support * h
+    for j in prange(nf):
+        s = m[j] * w0
+        for q in range(offsets[j], offsets[j + 1]):
+            r = dist[q]
+            if r < rmax:
+                s += m[indices[q]] * w_q(kid, r / h, dim)
+        out[j] = c * s
+
+
+def density(nf, kernel, h, nl, m, dim, out=None):
+    """Summation density (kg/m^3) of the fluid rows, (nf,), self term included."""
+    out = np.empty(nf) if out is None else out
+    _density(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.dist, m, out)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def sigma_from_density(rho, rho0, out):
+    """sigma_j = rho_j / rho0 - 1   (Ellero et al. 2007, Eq. 20)."""
+    for j in prange(rho.size):
+        out[j] = rho[j] / rho0 - 1.0
+
+
+def reference_density(scene, nl, m):
+    """The constraint's rest density (kg/m^3): see the module docstring.
+
+    Fully periodic scenes without walls: the mean initial summation density of the
+    fluid.  Otherwise the summation density of the fluid particle whose kernel
+    support is full (no missing neighbours) and lies farthest from the fluid's
+    bounding-box boundary, i.e. an interior particle of the initial lattice.
+    """
+    nf = scene.particles.n_fluid
+    rho = density(nf, scene.kernel, scene.h, nl, m, scene.dim)
+    if bool(np.all(scene.box.periodic)) and scene.particles.n == nf:
+        return float(np.mean(rho))
+    x = scene.wrapped(scene.particles.x)[:nf]
+    depth = np.full(nf, np.inf)
+    for a in range(scene.dim):
+        if scene.box.periodic[a]:
+            continue
+        depth = np.minimum(depth, np.minimum(x[:, a] - x[:, a].min(), x[:, a].max() - x[:, a]))
+    if not np.all(np.isfinite(depth)):
+        return float(np.mean(rho))
+    return float(rho[int(np.argmax(depth))])
+
+
+@njit(cache=True, parallel=True)
+def _self_grad(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g):
+    """g[j] = grad_j sigma_j = (1/rho0) sum_k m_k F_jk r_jk, (nf, dim)."""
+    c = norm(kid, dim, h) / h
+    rmax = support * h
+    for j in prange(nf):
+        for d in range(dim):
+            g[j, d] = 0.0
+        for q in range(offsets[j], offsets[j + 1]):
+            r = dist[q]
+            if r >= rmax or r == 0.0:
+                continue
+            F = c * dw_q(kid, r / h, dim) / r
+            s = m[indices[q]] * F / rho0
+            for d in range(dim):
+                g[j, d] += s * rij[q, d]
+
+
+@njit(cache=True, parallel=True)
+def _jac_count(nf, h, support, offsets, indices, dist, dim, counts):
+    rmax = support * h
+    for j in prange(nf):
+        cnt = 1
+        for q in range(offsets[j], offsets[j + 1]):
+            if indices[q] < nf and dist[q] < rmax and dist[q] > 0.0:
+                cnt += 1
+        counts[j] = cnt * dim
+
+
+@njit(cache=True, parallel=True)
+def _jac_fill(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g, jptr, jcol, jval):
+    """Row j of J: grad_j sigma_j (from ``g``) then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid i."""
+    c = norm(kid, dim, h) / h
+    rmax = support * h
+    for j in prange(nf):
+        p = jptr[j]
+        for d in range(dim):
+            jcol[p] = j * dim + d
+            jval[p] = g[j, d]
+            p += 1
+        for q in range(offsets[j], offsets[j + 1]):
+            i = indices[q]
+            r = dist[q]
+            if i >= nf or r >= rmax or r == 0.0:
+                continue
+            F = c * dw_q(kid, r / h, dim) / r
+            s = -m[i] * F / rho0                     # grad_i W_ij = F r_ij = -F r_ji
+            for d in range(dim):
+                jcol[p] = i * dim + d
+                jval[p] = s * rij[q, d]
+                p += 1
+
+
+def jacobian(nf, kernel, h, nl, m, rho0, dim):
+    """J = d sigma / d r as a scipy.sparse.csr_matrix (nf, nf * dim), units 1/m."""
+    counts = np.empty(nf, dtype=np.int64)
+    _jac_count(nf, h, kernel.support, nl.offsets, nl.indices, nl.dist, dim, counts)
+    jptr = np.zeros(nf + 1, dtype=np.int64)
+    np.cumsum(counts, out=jptr[1:])
+    nnz = int(jptr[-1])
+    jcol = np.empty(nnz, dtype=np.int64)
+    jval = np.empty(nnz)
+    g = np.empty((nf, dim))
+    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g)
+    _jac_fill(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g,
+              jptr, jcol, jval)
+    J = sp.csr_matrix((jval, jcol, jptr), shape=(nf, nf * dim))
+    J.sort_indices()
+    return J
+
+
+@njit(cache=True, parallel=True)
+def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, out):
+    """out[i] = (J^T lam)_i = sum_j lam_j grad_i sigma_j, (nf, dim), gather over row i.
+
+    (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik with lam_k = 0 for
+    walls: the pair form of consph.pairs.constraint_force times -m_i.
+    """
+    c = norm(kid, dim, h) / h
+    rmax = support * h
+    for i in prange(nf):
+        for d in range(dim):
+            out[i, d] = 0.0
+        for q in range(offsets[i], offsets[i + 1]):
+            r = dist[q]
+            if r >= rmax or r == 0.0:
+                continue
+            k = indices[q]
+            F = c * dw_q(kid, r / h, dim) / r
+            s = lam[i] * m[k]
+            if k < nf:
+                s += lam[k] * m[i]
+            s *= F / rho0
+            for d in range(dim):
+                out[i, d] += s * rij[q, d]
+
+
+@njit(cache=True, parallel=True)
+def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
+    """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), u_k = 0 for walls; (nf,)."""
+    c = norm(kid, dim, h) / h
+    rmax = support * h
+    for j in prange(nf):
+        s = 0.0
+        for q in range(offsets[j], offsets[j + 1]):
+            r = dist[q]
+            if r >= rmax or r == 0.0:
+                continue
+            k = indices[q]
+            F = c * dw_q(kid, r / h, dim) / r
+            du = 0.0
+            for d in range(dim):
+                uk = u[k, d] if k < nf else 0.0
+                du += rij[q, d] * (u[j, d] - uk)
+            s += m[k] * F * du
+        out[j] = s / rho0
+
+
+@njit(cache=True, parallel=True)
+def a_diagonal(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, g, out):
+    """Diagonal of A = coef J M^-1 J^T: coef (|grad_j sigma_j|^2 / m_j + sum_i |grad_i sigma_j|^2 / m_i).
+
+    ``g`` (nf, dim) holds grad_j sigma_j (from :func:`self_gradient`).
+    """
+    c = norm(kid, dim, h) / h
+    rmax = support * h
+    for j in prange(nf):
+        s = 0.0
+        for d in range(dim):
+            s += g[j, d] * g[j, d]
+        s /= m[j]
+        for q in range(offsets[j], offsets[j + 1]):
+            i = indices[q]
+            r = dist[q]
+            if i >= nf or r >= rmax or r == 0.0:
+                continue
+            F = c * dw_q(kid, r / h, dim) / r
+            gi = m[i] * F * r / rho0
+            s += gi * gi / m[i]
+        out[j] = coef * s
+
+
+def self_gradient(nf, kernel, h, nl, m, rho0, dim, out=None):
+    """grad_j sigma_j (1/m), (nf, dim)."""
+    out = np.empty((nf, dim)) if out is None else out
+    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, out)
+    return out

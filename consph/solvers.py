@@ -1,0 +1,361 @@
+"""Linear and unilateral solvers for the constraint multipliers.
+
+The operator is the Schur complement of the constrained step (Bodin, Lacoursiere &
+Servin 2012, Sec. 4; Ellero et al. 2007, Sec. 3)::
+
+    A = (dt^2 / 2) J M^-1 J^T + eps I          (n_fluid x n_fluid, dimensionless)
+
+applied matrix-free: u = M^-1 J^T lam (one gather sweep over particles,
+:func:`consph.constraints.jt_lam`), then J u (one gather sweep over constraints,
+:func:`consph.constraints.j_u`).  J J^T is never formed, except for the OSQP
+reference solver of small unilateral problems.
+
+eps: a SPOOK-like compliance regularisation (Bodin et al. 2012 regularise their
+constraints the same way), eps = EPS_REL * mean(diag A) with EPS_REL = 1e-6.  It
+makes A positive definite when J^T has (near-)null vectors: in fully periodic
+scenes the constant vector (sum_j sigma_j cannot change to first order on a
+lattice) and the checkerboard modes (lam alternating between lattice neighbours;
+J^T lam = 0 by symmetry of the kernel gradients).  For fully periodic scenes the
+mean is also projected out of rhs, iterates and preconditioned residuals.  The
+relative error eps lam / (A lam) ~ 1e-6 is removed by the Gauss-Newton outer
+iterations of consph.constrained, which recompute the true sigma.
+
+(a) equality constraints: Jacobi-preconditioned conjugate gradients (Hestenes &
+    Stiefel 1952), warm-started, stopped when max |b - A lam| <= tol_abs.
+(b) unilateral constraints (free surfaces): min 1/2 lam^T A lam - s^T lam, lam >= 0,
+    whose KKT conditions are lam >= 0, s - A lam <= 0, lam_j (s - A lam)_j = 0.
+    Fast path: MPRGP (Dostal & Schoberl 2005, Algorithm 3.1; Dostal 2009, Sec. 7),
+    matrix-free, on the Jacobi-scaled problem y = D^{1/2} lam (a positive diagonal
+    scaling keeps the bound lam >= 0 a bound).  Reference: OSQP (Stellato et al. 2020)
+    on the explicit sparse A, with solution polishing.
+
+Every reduction is serial (fixed order), the sweeps are parallel gathers, so the
+iterates are bit-identical for any number of threads.
+
+References
+----------
+- Hestenes, M.R. & Stiefel, E. (1952), Methods of conjugate gradients for solving
+  linear systems, J. Res. Natl. Bur. Stand. 49, 409-436.
+- Dostal, Z. & Schoberl, J. (2005), Minimizing quadratic functions subject to bound
+  constraints with the rate of convergence and finite termination, Comput. Optim.
+  Appl. 30, 23-43.
+- Dostal, Z. (2009), Optimal Quadratic Programming Algorithms, Springer.
+- Stellato, B., Banjac, G., Goulart, P., Bemporad, A. & Boyd, S. (2020), OSQP: an
+  operator splitting solver for quadratic programs, Math. Program. Comput. 12, 637-672.
+- Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526.
+"""
+import numpy as np
+import scipy.sparse as sp
+from numba import njit
+
+from .constraints import a_diagonal, jt_lam, j_u, self_gradient
+
+EPS_REL = 1e-6
+
+
+class Operator:
+    """A = coef J M^-1 J^T + eps I at frozen neighbour lists ``nl`` (see module docstring).
+
+    Parameters
+    ----------
+    nf : int         fluid particles (= constraints)
+    kernel, h, dim   kernel, smoothing length (m), dimension
+    nl               CSR neighbour lists (consph.neighbours)
+    m : (N,)         masses (kg)
+    rho0 : float     constraint rest density (kg/m^3)
+    coef : float     dt^2 / 2 (s^2)
+    project : bool   remove the mean (fully periodic scenes)
+    """
+
+    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project):
+        self.nf, self.kid, self.h, self.support, self.dim = nf, kernel.kid, h, kernel.support, dim
+        self.nl, self.m, self.rho0, self.coef = nl, m, rho0, coef
+        self.project = project
+        g = self_gradient(nf, kernel, h, nl, m, rho0, dim)
+        d = np.empty(nf)
+        a_diagonal(nf, self.kid, h, self.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, coef, g, d)
+        self.eps = EPS_REL * float(np.mean(d))
+        self.diag = d + self.eps
+        self._tmp = np.empty((nf, dim))
+
+    def args(self):
+        nl = self.nl
+        return (self.nf, self.kid, self.h, self.support, self.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+                self.m, self.rho0, self.coef, self.eps, self.project)
+
+    def matvec(self, x):
+        out = np.empty(self.nf)
+        _matvec(*self.args(), x, self._tmp, out)
+        return out
+
+    def explicit(self, J):
+        """The sparse matrix coef J M^-1 J^T + eps I (CSC), for OSQP and dense oracles."""
+        minv = np.repeat(1.0 / self.m[:self.nf], self.dim)
+        A = self.coef * (J @ sp.diags(minv) @ J.T) + self.eps * sp.identity(self.nf)
+        if self.project:
+            raise NotImplementedError("explicit A is for unilateral (non-periodic) problems")
+        return sp.csc_matrix(A)
+
+
+@njit(cache=True)
+def _remove_mean(x):
+    s = 0.0
+    for j in range(x.size):
+        s += x[j]
+    s /= x.size
+    for j in range(x.size):
+        x[j] -= s
+
+
+@njit(cache=True)
+def _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, out):
+    """out = coef J M^-1 J^T x + eps x (mean removed if ``project``)."""
+    jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, x, tmp)
+    for i in range(nf):
+        for d in range(dim):
+            tmp[i, d] /= m[i]
+    j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, tmp, out)
+    for j in range(nf):
+        out[j] = coef * out[j] + eps * x[j]
+    if project:
+        _remove_mean(out)
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for j in range(a.size):
+        s += a[j] * b[j]
+    return s
+
+
+@njit(cache=True)
+def _amax(a):
+    s = 0.0
+    for j in range(a.size):
+        s = max(s, abs(a[j]))
+    return s
+
+
+@njit(cache=True)
+def _pcg(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project,
+         b, x, diag, tol, maxit):
+    """Jacobi-PCG on A x = b in place on ``x``; returns (iterations, max |b - A x|)."""
+    tmp = np.empty((nf, dim))
+    r = np.empty(nf)
+    z = np.empty(nf)
+    p = np.empty(nf)
+    Ap = np.empty(nf)
+    if project:
+        _remove_mean(b)
+        _remove_mean(x)
+    _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, Ap)
+    for j in range(nf):
+        r[j] = b[j] - Ap[j]
+    res = _amax(r)
+    if res <= tol:
+        return 0, res
+    for j in range(nf):
+        z[j] = r[j] / diag[j]
+    if project:
+        _remove_mean(z)
+    for j in range(nf):
+        p[j] = z[j]
+    rz = _dot(r, z)
+    it = 0
+    while it < maxit:
+        _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, p, tmp, Ap)
+        pAp = _dot(p, Ap)
+        if pAp <= 0.0:
+            break
+        alpha = rz / pAp
+        for j in range(nf):
+            x[j] += alpha * p[j]
+            r[j] -= alpha * Ap[j]
+        it += 1
+        res = _amax(r)
+        if res <= tol:
+            break
+        for j in range(nf):
+            z[j] = r[j] / diag[j]
+        if project:
+            _remove_mean(z)
+        rz_new = _dot(r, z)
+        beta = rz_new / rz
+        rz = rz_new
+        for j in range(nf):
+            p[j] = z[j] + beta * p[j]
+    return it, res
+
+
+def cg(op, b, x, tol, maxit):
+    """Solve op x = b in place on ``x`` (warm start); (iterations, max residual)."""
+    b = np.array(b, dtype=np.float64)
+    it, res = _pcg(*op.args(), b, x, op.diag, float(tol), int(maxit))
+    return int(it), float(res)
+
+
+# ---------------------------------------------------------------------------------------
+# unilateral: MPRGP on the Jacobi-scaled problem
+# ---------------------------------------------------------------------------------------
+
+@njit(cache=True)
+def _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, out):
+    """out = S A S y (S = D^{-1/2})."""
+    for j in range(nf):
+        sy[j] = S[j] * y[j]
+    _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, False, sy, tmp, out)
+    for j in range(nf):
+        out[j] *= S[j]
+
+
+@njit(cache=True)
+def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
+           s, x, diag, tol, maxit, gamma_p):
+    """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
+
+    Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
+    gradient of the unscaled problem satisfies max |g^P| <= tol.  Returns
+    (matrix-vector products, max |g^P|).
+    """
+    S = np.empty(nf)
+    y = np.empty(nf)
+    bt = np.empty(nf)
+    g = np.empty(nf)
+    p = np.empty(nf)
+    Ap = np.empty(nf)
+    phi = np.empty(nf)
+    beta = np.empty(nf)
+    sy = np.empty(nf)
+    tmp = np.empty((nf, dim))
+    for j in range(nf):
+        S[j] = 1.0 / np.sqrt(diag[j])
+        y[j] = max(x[j], 0.0) / S[j]
+        bt[j] = S[j] * s[j]
+    # ||A~|| by power iteration from a fixed start (diag A~ = 1, so ||A~|| >= 1)
+    for j in range(nf):
+        p[j] = 1.0 + 0.5 * np.sin(1.0 + 7.3 * j)
+    lmax = 1.0
+    for _ in range(30):
+        nrm = np.sqrt(_dot(p, p))
+        for j in range(nf):
+            p[j] /= nrm
+        _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
+        lmax = max(lmax, np.sqrt(_dot(Ap, Ap)))
+        for j in range(nf):
+            p[j] = Ap[j]
+    abar = 1.0 / lmax       # in (0, 2/||A~||] while the estimate is at least half the norm
+    nmv = 30
+    _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+    nmv += 1
+    for j in range(nf):
+        g[j] -= bt[j]
+    # p = phi(y)
+    for j in range(nf):
+        p[j] = g[j] if y[j] > 0.0 else 0.0
+    res = 0.0
+    while True:
+        # free gradient phi, chopped gradient beta, proportioning test, residual
+        bb = 0.0
+        pt = 0.0
+        res = 0.0
+        for j in range(nf):
+            if y[j] > 0.0:
+                phi[j] = g[j]
+                beta[j] = 0.0
+                pt += min(y[j] / abar, phi[j]) * phi[j]
+                res = max(res, abs(g[j]) / S[j])
+            else:
+                phi[j] = 0.0
+                beta[j] = min(g[j], 0.0)
+                bb += beta[j] * beta[j]
+                res = max(res, abs(beta[j]) / S[j])
+        if res <= tol or nmv >= maxit:
+            break
+        if bb <= gamma_p * gamma_p * pt:
+            _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
+            nmv += 1
+            pAp = _dot(p, Ap)
+            if pAp <= 0.0:
+                break
+            acg = _dot(g, p) / pAp
+            af = np.inf
+            for j in range(nf):
+                if p[j] > 0.0:
+                    af = min(af, y[j] / p[j])
+            if acg <= af:
+                # conjugate gradient step
+                for j in range(nf):
+                    y[j] = max(y[j] - acg * p[j], 0.0)
+                    g[j] -= acg * Ap[j]
+                num = 0.0
+                for j in range(nf):
+                    num += (g[j] if y[j] > 0.0 else 0.0) * Ap[j]
+                gam = num / pAp
+                for j in range(nf):
+                    p[j] = (g[j] if y[j] > 0.0 else 0.0) - gam * p[j]
+            else:
+                # expansion step: feasible half step, then a projected gradient step
+                for j in range(nf):
+                    y[j] = max(y[j] - af * p[j], 0.0)
+                    g[j] -= af * Ap[j]
+                for j in range(nf):
+                    y[j] = max(y[j] - abar * (g[j] if y[j] > 0.0 else 0.0), 0.0)
+                _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+                nmv += 1
+                for j in range(nf):
+                    g[j] -= bt[j]
+                for j in range(nf):
+                    p[j] = g[j] if y[j] > 0.0 else 0.0
+        else:
+            # proportioning step along the chopped gradient
+            _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, beta, sy, tmp, Ap)
+            nmv += 1
+            dAd = _dot(beta, Ap)
+            if dAd <= 0.0:
+                break
+            a = _dot(g, beta) / dAd
+            for j in range(nf):
+                y[j] = max(y[j] - a * beta[j], 0.0)
+                g[j] -= a * Ap[j]
+            for j in range(nf):
+                p[j] = g[j] if y[j] > 0.0 else 0.0
+    for j in range(nf):
+        x[j] = S[j] * y[j]
+    return nmv, res
+
+
+def mprgp(op, s, x, tol, maxit, gamma=1.0):
+    """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|)."""
+    if op.project:
+        raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
+    nmv, res = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit), float(gamma))
+    return int(nmv), float(res)
+
+
+def osqp_solve(P, s, x0=None, eps=1e-10, max_iter=200000):
+    """Reference: OSQP on min 1/2 x^T P x - s^T x, x >= 0; returns x (polished) and the info.
+
+    P : sparse (n, n) symmetric positive definite (see :meth:`Operator.explicit`).
+    """
+    import osqp
+    n = P.shape[0]
+    prob = osqp.OSQP()
+    prob.setup(sp.triu(P, format="csc"), -np.asarray(s, np.float64), sp.identity(n, format="csc"),
+               np.zeros(n), np.full(n, np.inf), eps_abs=eps, eps_rel=eps, polish=True, verbose=False,
+               max_iter=max_iter)
+    if x0 is not None:
+        prob.warm_start(x=np.maximum(x0, 0.0))
+    r = prob.solve()
+    return np.maximum(r.x, 0.0), r.info
+
+
+def kkt_residual(A_lam, s, lam):
+    """max of the KKT violations of min 1/2 lam A lam - s lam, lam >= 0 (same units as s).
+
+    max(-lam), max(s - A lam), max |lam_j (s - A lam)_j| / max(|lam|), as a dict.
+    """
+    w = s - A_lam
+    scale = max(float(np.max(np.abs(lam))), 1e-300)
+    return {"primal": float(max(0.0, -lam.min())), "dual": float(max(0.0, w.max())),
+            "complementarity": float(np.max(np.abs(lam * w)) / scale)}
