@@ -138,18 +138,20 @@ def _dw_array(kid, r, h, dim):
     return out
 
 
-KERNELS = {
+class _Registry(dict):
+    def __missing__(self, name):
+        from .errors import ParameterError
+        raise ParameterError("kernel", name, "one of " + ", ".join(self))
+
+
+KERNELS = _Registry({
     "cubic_spline": Kernel("cubic_spline", CUBIC_SPLINE, float(_SUPPORT[0])),
     "quintic_spline": Kernel("quintic_spline", QUINTIC_SPLINE, float(_SUPPORT[1])),
     "wendland_c2": Kernel("wendland_c2", WENDLAND_C2, float(_SUPPORT[2])),
     "wendland_c4": Kernel("wendland_c4", WENDLAND_C4, float(_SUPPORT[3])),
-}
+})
 
 
 def get_kernel(name):
-    """Kernel by registry name; a clear error for an unknown one."""
-    from .errors import ParameterError
-    try:
-        return KERNELS[name]
-    except KeyError:
-        raise ParameterError("kernel", name, "one of " + ", ".join(KERNELS)) from None
+    """Kernel by registry name; ParameterError naming 'kernel' for an unknown one."""
+    return KERNELS[name]

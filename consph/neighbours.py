@@ -89,7 +89,10 @@ def _grid(x, lo, length, periodic, cell_size):
     for i in range(n):
         c = 0
         for a in range(dim):
-            k = int((x[i, a] - lo[a]) / length[a] * nc[a])
+            u = x[i, a] - lo[a]
+            if periodic[a]:
+                u %= length[a]                    # any image of a periodic position
+            k = int(u / length[a] * nc[a])
             k = min(max(k, 0), nc[a] - 1)
             c = c * nc[a] + k
         cell_of[i] = c
@@ -217,8 +220,9 @@ def _check_inputs(x, box, cutoff, cell_size):
 def build(x, box, cutoff, cell_size=None):
     """Neighbour lists of ``x`` (N x dim, m) within ``cutoff`` (m) in ``box``.
 
-    Non-periodic axes clamp particles outside [lo, hi) into the edge cells (the
-    caller checks the domain); ``cell_size`` >= cutoff sets the grid spacing.
+    Positions on periodic axes may be any image; non-periodic axes clamp particles
+    outside [lo, hi) into the edge cells (the caller checks the domain);
+    ``cell_size`` >= cutoff sets the grid spacing.
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     cutoff = float(cutoff)

@@ -326,3 +326,12 @@ def test_thread_count_independent(dim):
     for f in ("offsets", "indices", "rij", "dist"):
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
     assert np.array_equal(ra, rb) and np.array_equal(da, db)
+
+
+def test_unwrapped_periodic_images_are_found():
+    """Positions outside [lo, hi) on a periodic axis are any image of the same point."""
+    from consph.neighbours import Box, build
+    x = np.array([[-0.5, 0.5], [0.55, 0.5], [2.3, 0.5]])
+    nl = build(x, Box.make([0.0, 0.0], [1.0, 1.0], [True, True]), 0.1)
+    pairs = set(zip(np.repeat(np.arange(3), np.diff(nl.offsets)).tolist(), nl.indices.tolist()))
+    assert pairs == {(0, 1), (1, 0)} and np.allclose(nl.dist, 0.05)
