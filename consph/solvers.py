@@ -340,13 +340,21 @@ def osqp_solve(P, s, x0=None, eps=1e-10, max_iter=200000):
     """
     import osqp
     n = P.shape[0]
+    # scale the objective so that mean(diag P) = 1 (the minimiser is unchanged): A ~ dt^2 is
+    # tiny in SI units and OSQP would otherwise declare the problem dual infeasible
+    c = 1.0 / float(np.mean(P.diagonal()))
+    s = np.asarray(s, np.float64)
     prob = osqp.OSQP()
-    prob.setup(sp.triu(P, format="csc"), -np.asarray(s, np.float64), sp.identity(n, format="csc"),
-               np.zeros(n), np.full(n, np.inf), eps_abs=eps, eps_rel=eps, polish=True, verbose=False,
-               max_iter=max_iter)
+    polish = "polishing" if tuple(int(v) for v in osqp.__version__.split(".")[:1]) >= (1,) else "polish"
+    prob.setup(sp.triu(c * P, format="csc"), -c * s, sp.identity(n, format="csc"),
+               np.zeros(n), np.full(n, np.inf), eps_abs=eps, eps_rel=eps, verbose=False,
+               max_iter=max_iter, eps_prim_inf=1e-14, eps_dual_inf=1e-14, **{polish: True})
     if x0 is not None:
         prob.warm_start(x=np.maximum(x0, 0.0))
-    r = prob.solve()
+    try:
+        r = prob.solve(raise_error=False)
+    except TypeError:                     # osqp < 1.0
+        r = prob.solve()
     return np.maximum(r.x, 0.0), r.info
 
 

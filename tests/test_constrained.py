@@ -1,0 +1,195 @@
+"""The constrained (Lagrange-multiplier) scheme: Jacobian, solves, invariants, unilateral QP."""
+import numba
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.optimize import nnls
+
+from conftest import periodic_box
+from consph import scene as sc
+from consph.constrained import Constrained, ConstrainedParams
+from consph.constraints import density, j_u, jacobian, jt_lam
+from consph.errors import ParameterError, RunFailed
+from consph.neighbours import build
+from consph.particles import WALL, lattice
+from consph.solvers import Operator, kkt_residual, mprgp, osqp_solve
+
+
+def _perturbed_box(rng, n=16, amp=0.05, terms=(), u_ref=1.0):
+    """n x n periodic lattice with positions jittered by amp dx."""
+    L = 1.0
+    dx = L / n
+    x = lattice([0.0, 0.0], [L, L], dx) + amp * dx * rng.standard_normal((n * n, 2))
+    b = sc.SceneBuilder(dim=2, dx=dx, rho0=1000.0)
+    b.add_particles(np.mod(x, L))
+    return b.build(box=([0.0, 0.0], [L, L]), periodic=(True, True), terms=list(terms), h_factor=1.3,
+                   kernel="cubic_spline", u_ref=u_ref)
+
+
+def _channel(rng, nx=8, ny=6, amp=0.1):
+    """Periodic-in-x strip of fluid on three wall layers, open to a free surface on top."""
+    dx = 1.0 / nx
+    b = sc.SceneBuilder(dim=2, dx=dx, rho0=1000.0)
+    xf = lattice([0.0, 0.0], [1.0, ny * dx], dx)
+    b.add_particles(xf + amp * dx * rng.uniform(-1, 1, xf.shape))
+    b.add_block([0.0, -3 * dx], [1.0, 0.0], kind=WALL)
+    return b.build(box=([0.0, -3 * dx], [1.0, 2.0]), periodic=(True, False),
+                   terms=[sc.Walls(), sc.FreeSurface()], h_factor=1.3, kernel="cubic_spline", u_ref=1.0)
+
+
+def _sigma(s, x, rho0):
+    nl = build(x, s.box, s.support)
+    return density(s.particles.n_fluid, s.kernel, s.h, nl, s.particles.m, s.dim) / rho0 - 1.0
+
+
+def test_jacobian_matches_central_differences(rng):
+    s = _channel(rng)
+    nf, dim = s.particles.n_fluid, s.dim
+    x0 = s.wrapped(s.particles.x)
+    nl = build(x0, s.box, 1.1 * s.support)         # a list with skin: entries beyond the support are skipped
+    rho0 = 1000.0
+    J = jacobian(nf, s.kernel, s.h, nl, s.particles.m, rho0, dim).toarray()
+    eps = 1e-6 * s.dx
+    fd = np.empty_like(J)
+    for c in range(nf * dim):
+        xp, xm = x0.copy(), x0.copy()
+        xp[c // dim, c % dim] += eps
+        xm[c // dim, c % dim] -= eps
+        fd[:, c] = (_sigma(s, xp, rho0) - _sigma(s, xm, rho0)) / (2 * eps)
+    assert np.max(np.abs(J - fd)) < 1e-6 * np.max(np.abs(J))
+    # matrix-free products agree with the assembled J
+    m = s.particles.m
+    lam = rng.standard_normal(nf)
+    u = rng.standard_normal((nf, dim))
+    a, bv = np.empty((nf, dim)), np.empty(nf)
+    args = (nf, s.kernel.kid, s.h, s.kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0)
+    jt_lam(*args, lam, a)
+    j_u(*args, u, bv)
+    assert np.allclose(a.ravel(), J.T @ lam, rtol=0, atol=1e-10 * np.abs(J).max())
+    assert np.allclose(bv, J @ u.ravel(), rtol=0, atol=1e-10 * np.abs(J).max())
+
+
+def test_solve_reaches_tolerance_and_is_thread_independent(rng):
+    s = _perturbed_box(rng, terms=[sc.Viscosity(1e-3)])
+    out = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        sim = Constrained(s, ConstrainedParams(tol=1e-6))
+        sim.step(sim.stable_dt())
+        out.append(sim)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    sim = out[0]
+    assert sim.last["residual_before"] > 1e-2 and sim.last["residual_after"] <= 1e-6
+    sig = _sigma(s, sim.x, sim.rho0)
+    assert np.max(np.abs(sig - sig.mean())) <= 1e-6       # mean: the null mode of a periodic box
+    assert np.array_equal(out[0].x, out[1].x) and np.array_equal(out[0].v, out[1].v)
+    assert np.array_equal(out[0].lam, out[1].lam)
+
+
+def _compressive(velocity, eps=1e-3):
+    s = periodic_box(n=16)
+    sim = Constrained(s, ConstrainedParams(tol=1e-8, velocity=velocity))
+    k = 2 * np.pi
+    x = sim.x[:, 0], sim.x[:, 1]
+    # v = eps grad(phi), phi = cos(kx) cos(ky): div v = -2 eps k^2 phi, compressive where phi > 0
+    sim.v[:, 0] = -eps * k * np.sin(k * x[0]) * np.cos(k * x[1])
+    sim.v[:, 1] = -eps * k * np.cos(k * x[0]) * np.sin(k * x[1])
+    nl = sim.neighbours.update(sim.x)
+    args = lambda nl: (sim.nf, s.kernel.kid, s.h, s.kernel.support, 2, nl.offsets, nl.indices, nl.rij, nl.dist,
+                       sim.m, sim.rho0)
+    jv0 = np.empty(sim.nf)
+    j_u(*args(nl), sim.v, jv0)
+    sim.step(sim.stable_dt())
+    jv1 = np.empty(sim.nf)
+    j_u(*args(sim.neighbours.update(sim.x)), sim.v, jv1)
+    return float(jv1 @ jv0 / (jv0 @ jv0)), float(np.linalg.norm(jv1) / np.linalg.norm(jv0))
+
+
+def test_velocity_correction_removes_divergence():
+    """Seed kick (2/dt) Omega lam reverses J v (ratio -1); the RATTLE projection removes it."""
+    seed_proj, seed_norm = _compressive("seed")
+    rat_proj, rat_norm = _compressive("rattle")
+    assert seed_proj < -0.9                      # approach turned into separation
+    assert abs(rat_proj) < 1e-3 and rat_norm < 1e-3
+
+
+def test_constraint_impulses_conserve_momentum(rng):
+    s = _perturbed_box(rng, n=12)
+    sim = Constrained(s, ConstrainedParams(tol=1e-6))
+    sim.v[:] = 0.1 * rng.standard_normal(sim.v.shape)
+    p0 = (sim.m[:, None] * sim.v).sum(axis=0)
+    scale = np.sum(sim.m[:, None] * np.abs(sim.v))
+    for _ in range(3):
+        sim.step(sim.stable_dt())
+    p1 = (sim.m[:, None] * sim.v).sum(axis=0)
+    assert np.max(np.abs(sim.lam[:sim.nf])) > 0
+    assert np.max(np.abs(p1 - p0)) < 1e-12 * scale
+
+
+def _qp_problem(rng):
+    s = _channel(rng, nx=8, ny=5, amp=0.25)
+    nf = s.particles.n_fluid
+    x = s.wrapped(s.particles.x)
+    nl = build(x, s.box, s.support)
+    rho0 = 1000.0 * (1 + 1e-3)
+    sigma = density(nf, s.kernel, s.h, nl, s.particles.m, s.dim) / rho0 - 1.0
+    op = Operator(nf, s.kernel, s.h, s.dim, nl, s.particles.m, rho0, 0.5 * 1e-3 ** 2, False)
+    A = op.explicit(jacobian(nf, s.kernel, s.h, nl, s.particles.m, rho0, s.dim))
+    return op, A, sigma
+
+
+def test_unilateral_solvers_agree_and_satisfy_kkt(rng):
+    op, A, svec = _qp_problem(rng)
+    assert (svec > 0).any() and (svec < 0).any()
+    x_fast = np.zeros(op.nf)
+    _, res = mprgp(op, svec, x_fast, 1e-12, 20000)
+    x_osqp, info = osqp_solve(A, svec)
+    assert info.status in ("solved", "solved inaccurate") or "solved" in str(info.status)
+    # dense oracle: min ||R x - R^-T s||, A = R^T R
+    Ad = A.toarray()
+    R = sla.cholesky(Ad)
+    x_nnls, _ = nnls(R, sla.solve_triangular(R, svec, trans="T"), maxiter=50 * op.nf)
+    scale = np.abs(x_nnls).max()
+    for x in (x_fast, x_osqp):
+        k = kkt_residual(Ad @ x, svec, x)
+        assert k["primal"] == 0.0 and k["dual"] < 1e-9 and k["complementarity"] < 1e-9
+        assert np.max(np.abs(x - x_nnls)) < 1e-6 * scale
+    assert 0 < np.count_nonzero(x_nnls) < op.nf          # some constraints active, some not
+
+
+@pytest.mark.parametrize("kw, name", [(dict(tol=0.0), "tol"), (dict(tol=0.5), "tol"), (dict(max_iter=0), "max_iter"),
+                                      (dict(max_iter=2.5), "max_iter"), (dict(velocity="fast"), "velocity"),
+                                      (dict(qp_solver="x"), "qp_solver"), (dict(cfl=0.0), "cfl")])
+def test_bad_parameters_name_themselves(kw, name):
+    with pytest.raises(ParameterError) as e:
+        ConstrainedParams(**kw)
+    assert e.value.name == name
+
+
+def test_unilateral_needs_free_surface():
+    with pytest.raises(ParameterError) as e:
+        Constrained(periodic_box(n=8), ConstrainedParams(unilateral=True))
+    assert e.value.name == "unilateral"
+
+
+def test_non_converging_solve_raises(rng):
+    s = _perturbed_box(rng, n=12, amp=0.1)
+    sim = Constrained(s, ConstrainedParams(tol=1e-12, max_iter=1))
+    with pytest.raises(RunFailed) as e:
+        sim.step(sim.stable_dt())
+    d = e.value.diagnostic
+    assert d["check"] == "constraint solve" and d["step"] == 1 and "residual" in d["detail"]
+
+
+def test_periodic_channel_builds_no_qp(monkeypatch):
+    import consph.constrained as C
+    calls = []
+    monkeypatch.setattr(C, "osqp_solve", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(C, "mprgp", lambda *a, **k: calls.append(1))
+    from consph.cases import CASES
+    case = CASES["poiseuille"]
+    p = case.Params()
+    sim = C.make_constrained(case.scene(p, 10), p)
+    for _ in range(3):
+        sim.step(sim.stable_dt())
+    assert not sim.unilateral and not calls and sim.last["residual_after"] <= p.tol
