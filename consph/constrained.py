@@ -191,6 +191,7 @@ class Constrained:
         self.last = {}
         self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
         self._log = None
+        self._kick_factor, self._f_factor = 2.0, 2.0
 
     # ------------------------------------------------------------------ setup
     def _terms(self, scene):
@@ -342,8 +343,8 @@ class Constrained:
                 self._dlam_prev[:] = d
             k += 1
         # seed velocity correction v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j; f^n carries lam^{n+1}
-        _kick(nf, 2.0 / dt, self._dr, self.v)
-        _kick(nf, 2.0 / (dt * dt), self._dr, self.f)
+        _kick(nf, self._kick_factor / dt, self._dr, self.v)
+        _kick(nf, self._f_factor / (dt * dt), self._dr, self.f)
         vel_its = 0
         if prm.velocity == "rattle":
             vel_its = self._project_velocity(dt, sigma)

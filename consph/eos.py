@@ -12,7 +12,7 @@ References
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .errors import check_range
 
@@ -49,8 +49,15 @@ def tait_density(p, rho0, c0, gamma):
     return rho0 * base ** (1.0 / gamma)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def pressure_from_density(rho, n, eos, p):
     """p[:n] = Tait(rho[:n]); ``eos`` = (rho0, c0, gamma)."""
-    for a in prange(n):
+    for a in range(n):
         p[a] = tait_pressure(rho[a], eos[0], eos[1], eos[2])
+
+
+@njit(cache=True)
+def density_from_pressure(p, n, eos, rho):
+    """rho[:n] = Tait^-1(p[:n]); ``eos`` = (rho0, c0, gamma)."""
+    for a in range(n):
+        rho[a] = tait_density(p[a], eos[0], eos[1], eos[2])

@@ -59,6 +59,19 @@ def write_state(path, sim):
     os.replace(tmp, path)
 
 
+def write_series(path, rows):
+    """Rows (list of dicts with equal keys) as CSV with a header; nothing for no rows."""
+    if not rows:
+        return
+    keys = list(rows[0])
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write(",".join(keys) + "\n")
+        for r in rows:
+            fh.write(",".join(f"{r[k]:.9g}" for k in keys) + "\n")
+    os.replace(tmp, path)
+
+
 class VtkSeries:
     """Particle snapshots as .vtu files (pyevtk) listed in a .pvd collection.
 

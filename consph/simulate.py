@@ -12,7 +12,7 @@ import time
 
 from .cases import get_case
 from .errors import ParameterError, RunFailed, check_range
-from .io import VtkSeries, provenance, write_json, write_state
+from .io import VtkSeries, provenance, write_json, write_series, write_state
 from .wcsph import WCSPH, WCSPHParams
 
 
@@ -54,13 +54,20 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     t0 = time.perf_counter()
     scene = c.scene(params, resolution)
     sim = make(scene, params)
-    times = sorted(set(c.output_times(params, t_end)) | {t_end})
+    measure_at = set(c.output_times(params, t_end)) | {t_end}
+    series_at = set(c.series_times(params, t_end))
+    snap_at = set(c.snapshot_times(params, t_end))
+    times = sorted(t for t in measure_at | series_at | snap_at if 0.0 < t <= t_end)
     vtk = VtkSeries(os.path.join(out, "vtk"))
     vtk.write(sim)
-    errors, dts, k = {}, [], 0
+    errors, dts, k, rows, snaps = {}, [], 0, [], []
     meta = dict(case=c.name, scheme=scheme, dim=scene.dim, n_fluid=sim.nf, n_wall=scene.particles.n - sim.nf,
                 resolution=resolution, t_end=t_end, params=dict(params.as_dict(), resolution=resolution,
                                                                     scheme=scheme, t_end=t_end, **sim.resolved()))
+    if 0.0 in series_at:
+        rows.append(c.record(sim, params))
+    if 0.0 in snap_at:
+        snaps.append(c.snapshot(sim, params))
     bar = _progress(t_end, quiet)
     try:
         while k < len(times):
@@ -71,9 +78,14 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
             if bar is not None:
                 bar.update(dt)
             if landing:
-                sim.t = times[k]
-                errors.update(c.measure(sim, params))
-                if params.vtk_every == 0 or sim.n_steps % params.vtk_every:
+                sim.t = tk = times[k]
+                if tk in measure_at:
+                    errors.update(c.measure(sim, params))
+                if tk in series_at:
+                    rows.append(c.record(sim, params))
+                if tk in snap_at:
+                    snaps.append(c.snapshot(sim, params))
+                if tk in measure_at and (params.vtk_every == 0 or sim.n_steps % params.vtk_every):
                     vtk.write(sim)
                 k += 1
             if params.vtk_every and sim.n_steps % params.vtk_every == 0:
@@ -82,6 +94,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
                 sim.log_step(out)
     except RunFailed as exc:
         wall = time.perf_counter() - t0
+        write_series(os.path.join(out, "timeseries.csv"), rows)
         write_state(os.path.join(out, "failed_state.npz"), sim)
         write_json(os.path.join(out, "metrics.json"), dict(
             meta, status="failed", failure=exc.diagnostic, n_steps=sim.n_steps, errors=errors,
@@ -93,6 +106,8 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
         if hasattr(sim, "close_log"):
             sim.close_log()
     wall = time.perf_counter() - t0
+    write_series(os.path.join(out, "timeseries.csv"), rows)
+    errors.update(c.finish(out, rows, snaps, params))
     metrics = dict(meta, status="ok", n_steps=sim.n_steps,
                    dt={"min": min(dts), "max": max(dts)}, wall_time_s=wall,
                    particle_steps_per_s=sim.nf * sim.n_steps / wall, errors=errors,

@@ -21,7 +21,7 @@ import numpy as np
 from . import timestep
 from .boundaries import extrapolate_walls
 from .diagnostics import check_state
-from .eos import Tait, pressure_from_density
+from .eos import Tait, density_from_pressure, pressure_from_density
 from .errors import ParameterError, check_range
 from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
@@ -69,6 +69,8 @@ class WCSPH:
         self.t, self.n_steps = 0.0, 0
         self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
         self.eos = Tait(scene.rho0, params.c0, params.gamma).as_array()
+        if np.any(self.p[:self.nf] != 0.0):      # an initial pressure field (e.g. hydrostatic) sets rho
+            density_from_pressure(self.p, self.nf, self.eos, self.rho)
         self._terms(scene)
         self.vg = self.v.copy()                   # no-slip ghost velocities of wall rows
         self.f = np.zeros((self.nf, scene.dim))   # f^n

@@ -24,7 +24,7 @@ class CaseParams:
     cfl: float = 0.25
     c0_factor: float = 10.0
     nu: float = 1e-6
-    viscosity: str = "monaghan"
+    viscosity: str = "morris"
     alpha: float = 0.0
     delta: float = 0.0
     tol: float = 1e-4
@@ -125,6 +125,26 @@ class Case:
     def headline(self, params, t_end):
         """Name of the case's main error measure."""
         raise NotImplementedError
+
+    def series_times(self, params, t_end):
+        """Times (s) of the rows of ``timeseries.csv`` (none by default)."""
+        return []
+
+    def record(self, sim, params):
+        """One row (column -> value) of ``timeseries.csv`` at time sim.t."""
+        return {}
+
+    def snapshot_times(self, params, t_end):
+        """Times (s) at which :meth:`snapshot` keeps a picture of the particles."""
+        return []
+
+    def snapshot(self, sim, params):
+        """What :meth:`finish` needs to draw the particles at sim.t."""
+        return None
+
+    def finish(self, out, rows, snapshots, params):
+        """Errors computed from the whole history (rows), pictures written into ``out``."""
+        return {}
 
     def check_resolution(self, resolution, lo=4, hi=100000):
         check_range("resolution", resolution, lo, hi)

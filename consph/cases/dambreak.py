@@ -1,0 +1,221 @@
+"""Collapse of a water column in a tank: one scene builder, two presets.
+
+- ``dam-break``: Koshizuka & Oka (1996) geometry, a column a wide and 2a high
+  (n^2 = 2) against the left wall of a tank 4a long, a = 0.146 m, walls 4a high.
+  Surge front against Koshizuka & Oka (1996) and Martin & Moyce (1952).
+  T = t sqrt(2 g / a), Z = x_front / a.
+- ``dam-break-impact``: Buchner (2002) / Colagrossi & Landrini (2003) geometry, a
+  column 2H long and H high in a tank 5.366H long, H = 0.3 m, walls 2H high.
+  Pressure on the downstream wall against Buchner (2002).  T = t sqrt(g / H).
+
+Resolution N = particles across the column height.  The column starts at rest with
+the hydrostatic pressure rho0 g (h_col - y).  The surge front is the leading edge of
+the fluid connected along the tank bottom: fluid particles whose centres lie within
+1.5 dx of the floor, sorted by x and followed from the left wall while consecutive
+gaps stay below 2 dx (a droplet ahead of the front is not connected); front_x =
+last centre + dx/2, so front_x = a at t = 0.  A pressure probe at height y_k on the
+inner face of the downstream wall reads the Shepard (1968) kernel interpolation of
+the fluid pressure, p(r_k) = sum_b p_b V_b W(r_k - r_b) / sum_b V_b W(r_k - r_b);
+it is defined wherever fluid lies within the kernel support of the probe, also below
+the first particle centre (0.01H at H/dx = 40 is 0.4 dx above the floor), and reads 0
+when the probe is dry.
+
+References
+----------
+- Koshizuka, S. & Oka, Y. (1996), Nucl. Sci. Eng. 123, 421-434.
+- Martin, J.C. & Moyce, W.J. (1952), Phil. Trans. R. Soc. A 244, 312-324.
+- Buchner, B. (2002), Green water on ship-type offshore structures, PhD thesis, TU Delft.
+- Colagrossi, A. & Landrini, M. (2003), Numerical simulation of interfacial flows by
+  smoothed particle hydrodynamics, J. Comput. Phys. 191, 448-475.
+- Shepard, D. (1968), A two-dimensional interpolation function for irregularly-spaced
+  data, Proc. 23rd ACM National Conference, 517-524.
+"""
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import check_range
+from ..kernels import get_kernel
+from ..particles import WALL
+from ..scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity, SceneBuilder, Viscosity, Walls
+from .base import Case, CaseParams
+from .dambreak_io import compare_front, compare_pressure, draw_histories, draw_snapshots, load_reference
+
+G, RHO0 = 9.81, 1000.0
+
+
+@dataclass(frozen=True)
+class DamBreakParams(CaseParams):
+    """Dam-break parameters; probes are heights on the downstream wall as fractions of the column height.
+
+    Defaults for WCSPH: Monaghan artificial viscosity alpha = 0.02 (within the 0.01-0.05
+    usually used for this flow), delta-SPH delta = 0.1 (Antuono et al. 2010's value),
+    c0 = 10 sqrt(g h_col).  rho_err_bound = 0.3 is a blow-up detector: the impact on the
+    downstream wall compresses WCSPH by about 10 % at c0_factor = 10.
+    """
+    alpha: float = 0.02
+    delta: float = 0.1
+    rho_err_bound: float = 0.3
+    probes: tuple = (0.01, 0.1, 0.2, 0.267)
+    output_dT: float = 0.05
+
+    def __post_init__(self):
+        super().__post_init__()
+        for f in self.probes:
+            check_range("probes", f, 0.0, 2.0, lo_open=True)
+        check_range("output_dT", self.output_dT, 1e-3, 1.0)
+
+
+@dataclass(frozen=True)
+class FrontParams(DamBreakParams):
+    """As DamBreakParams, with no pressure probes by default (the front is measured)."""
+    probes: tuple = ()
+
+
+@dataclass(frozen=True)
+class ImpactParams(DamBreakParams):
+    """As DamBreakParams, with rows every 0.01 in T to resolve the impact peak."""
+    output_dT: float = 0.01
+
+
+class DamBreak(Case):
+    Params = DamBreakParams
+    default_scheme = "constrained"
+    # preset geometry: column width and height, tank length, wall height (m); time scale
+    width = height = tank = wall = 0.0
+    time_scale_g = 1.0             # T = t sqrt(time_scale_g * g / length)
+    length = 0.0                   # the preset's length unit (a or H)
+    default_resolution = 40
+    T_end = 1.0
+
+    def t_of_T(self, T):
+        return T / math.sqrt(self.time_scale_g * G / self.length)
+
+    def default_t_end(self, params):
+        return self.t_of_T(self.T_end)
+
+    def u_ref(self):
+        return math.sqrt(G * self.height)
+
+    def scene(self, p, resolution):
+        n = self.check_resolution(resolution)
+        dx = self.height / n
+        kernel = get_kernel(p.kernel)
+        layers = math.ceil(kernel.support * p.h_factor - 1e-9)
+        nx = round(self.width / dx)
+        b = SceneBuilder(dim=2, dx=dx, rho0=RHO0)
+        b.add_block([0.0, 0.0], [nx * dx, n * dx])
+        b.add_wall_box([0.0, 0.0], [self.tank, self.wall], layers=layers, kind=WALL)
+        terms = [Gravity((0.0, -G)), Viscosity(p.nu, p.viscosity), Walls(), FreeSurface()]
+        if p.alpha > 0:
+            terms.append(ArtificialViscosity(p.alpha))
+        if p.delta > 0:
+            terms.append(DensityDiffusion(p.delta))
+        t = layers * dx
+        s = b.build(box=([-t, -t], [self.tank + t, 2.0 * self.wall]), periodic=(False, False), terms=terms,
+                    h_factor=p.h_factor, kernel=p.kernel, u_ref=self.u_ref(), name=self.name)
+        pa = s.particles
+        nf = pa.n_fluid
+        pa.p[:nf] = RHO0 * G * (n * dx - pa.x[:nf, 1])          # hydrostatic start
+        return s
+
+    # --- histories -------------------------------------------------------------------
+    def series_times(self, p, t_end):
+        k = int(math.floor(self.T_of(t_end) / p.output_dT + 1e-9))
+        return [0.0] + [self.t_of_T(i * p.output_dT) for i in range(1, k + 1)]
+
+    def T_of(self, t):
+        return t * math.sqrt(self.time_scale_g * G / self.length)
+
+    def front(self, sim):
+        nf, dx = sim.nf, sim.scene.dx
+        x, y = sim.x[:nf, 0], sim.x[:nf, 1]
+        xs = np.sort(x[y < 1.5 * dx])
+        if xs.size == 0:
+            return 0.0
+        gaps = np.nonzero(np.diff(xs) > 2.0 * dx)[0]
+        last = xs[gaps[0]] if gaps.size else xs[-1]
+        return float(last + 0.5 * dx)
+
+    def probe_pressure(self, sim, y_probe):
+        s = sim.scene
+        nf = sim.nf
+        r = np.hypot(sim.x[:nf, 0] - self.tank, sim.x[:nf, 1] - y_probe)
+        near = r < s.support
+        if not np.any(near):
+            return 0.0
+        W = s.kernel.W(r[near], s.h, 2) * sim.m[:nf][near] / sim.rho[:nf][near]
+        p = sim.pressure()[:nf][near]
+        return float(np.sum(p * W) / np.sum(W)) if np.sum(W) > 0 else 0.0
+
+    def record(self, sim, p):
+        nf = sim.nf
+        fx = self.front(sim)
+        row = {"t": sim.t, "T": self.T_of(sim.t), "front_x": fx, "Z": fx / self.length}
+        for f in p.probes:
+            row[f"p_{f:g}"] = self.probe_pressure(sim, f * self.height)
+        v = sim.v[:nf]
+        row["E_kin"] = 0.5 * float(np.sum(sim.m[:nf] * np.einsum("ij,ij->i", v, v)))
+        row["E_pot"] = float(np.sum(sim.m[:nf] * G * sim.x[:nf, 1]))
+        row["rho_err_max"] = float(np.max(np.abs(sim.rho[:nf] / sim.scene.rho0 - 1.0)))
+        return row
+
+    def snapshot_times(self, p, t_end):
+        return [self.t_of_T(T) for T in self.snapshot_T if self.t_of_T(T) <= t_end + 1e-12]
+
+    def snapshot(self, sim, p):
+        return {"T": self.T_of(sim.t), "x": sim.x.copy(), "p": sim.pressure().copy(), "kind": sim.kind.copy()}
+
+    def finish(self, out, rows, snapshots, p):
+        errors = {}
+        if rows:
+            errors.update(self.compare(rows, p))
+            draw_histories(os.path.join(out, "histories.png"), rows, self, p)
+        if snapshots:
+            draw_snapshots(os.path.join(out, "snapshots.png"), snapshots, self, p)
+        return errors
+
+    def measure(self, sim, p):
+        return {}
+
+
+class FrontPreset(DamBreak):
+    Params = FrontParams
+    name = "dam-break"
+    description = "collapsing water column, Koshizuka & Oka (1996) tank; surge front vs experiments"
+    length = 0.146
+    width, height = 0.146, 0.292
+    tank, wall = 4 * 0.146, 4 * 0.146
+    time_scale_g = 2.0
+    T_end = 3.5
+    snapshot_T = (0.0, 1.0, 2.0, 3.0)
+    references = ("koshizuka_oka_1996_experiment_front", "martin_moyce_1952_n2_2_a2.25in",
+                  "martin_moyce_1952_n2_2_a1.125in")
+
+    def compare(self, rows, p):
+        return compare_front(rows, [load_reference(r) for r in self.references], T_max=3.0)
+
+    def headline(self, p, t_end):
+        return "front_rms_rel_koshizuka_oka_1996_experiment_front"
+
+
+class ImpactPreset(DamBreak):
+    Params = ImpactParams
+    name = "dam-break-impact"
+    description = "collapsing water column, Buchner (2002) tank; downstream wall pressure vs experiment"
+    length = 0.3
+    width, height = 0.6, 0.3
+    tank, wall = 5.366 * 0.3, 2 * 0.3
+    time_scale_g = 1.0
+    T_end = 7.5
+    snapshot_T = (0.0, 2.0, 4.0, 6.0)
+    references = ("buchner_2002_2d_dambreak_wall_pressure",)
+
+    def compare(self, rows, p):
+        data = {0.2: load_reference(self.references[0])}
+        return compare_pressure(rows, data, rho_g_H=RHO0 * G * self.height, T_peak=(2.0, 4.0), T_rms=(2.0, 7.0))
+
+    def headline(self, p, t_end):
+        return "p_0.2_rms_buchner_2002_2d_dambreak_wall_pressure"

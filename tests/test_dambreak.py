@@ -1,0 +1,68 @@
+"""Dam-break presets: geometry, front and probe measures, wall-tightness at coarse resolution."""
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+from consph.cases import CASES
+from consph.simulate import make_wcsph, run_case
+
+
+@pytest.mark.parametrize("name,width,height", [("dam-break", 0.146, 0.292), ("dam-break-impact", 0.6, 0.3)])
+def test_initial_column_front_and_hydrostatic_probe(name, width, height):
+    c = CASES[name]
+    p = c.Params()
+    s = c.scene(p, 20)
+    sim = make_wcsph(s, p)
+    nf = sim.nf
+    assert np.isclose(sim.x[:nf, 0].max() + 0.5 * s.dx, width) and np.isclose(sim.x[:nf, 1].max() + 0.5 * s.dx, height)
+    assert np.isclose(c.front(sim), width)
+    # a probe inside the column at a wall reads close to rho0 g (H - y): here on the left wall
+    c_left = type(c)()
+    c_left.tank = 0.0
+    for y in (0.01 * height, 0.2 * height):          # 0.01 H lies below the first particle centre
+        pr = c_left.probe_pressure(sim, y)
+        assert abs(pr - 1000 * 9.81 * (height - y)) < 0.06 * 1000 * 9.81 * height
+    # dry probe on the downstream wall
+    assert c.probe_pressure(sim, 0.2 * height) == 0.0
+
+
+def test_front_ignores_a_stray_droplet():
+    c = CASES["dam-break"]
+    p = c.Params()
+    sim = make_wcsph(c.scene(p, 20), p)
+    sim.x[0] = [0.5, 0.2 * sim.scene.dx]             # a droplet far ahead on the floor
+    assert np.isclose(c.front(sim), 0.146)
+
+
+def test_wcsph_dam_break_stays_inside_tank(tmp_path):
+    out = str(tmp_path)
+    m = run_case("dam-break", scheme="wcsph", resolution=10, t_end=CASES["dam-break"].t_of_T(3.0), out=out)
+    d = np.load(os.path.join(out, "final.npz"))
+    f = d["kind"] == 0
+    x = d["x"][f]
+    assert x[:, 0].min() > 0.0 and x[:, 0].max() < 4 * 0.146 and x[:, 1].min() > 0.0
+    rows = list(csv.DictReader(open(os.path.join(out, "timeseries.csv"))))
+    assert list(rows[0])[:4] == ["t", "T", "front_x", "Z"] and "E_kin" in rows[0] and "rho_err_max" in rows[0]
+    Z = np.array([float(r["Z"]) for r in rows])
+    assert Z[0] == pytest.approx(1.0) and np.all(np.diff(Z) > -0.05) and Z[-1] > 2.0   # the surge advances
+    E = np.array([float(r["E_kin"]) + float(r["E_pot"]) for r in rows])
+    # no energy created: mechanical energy stays below its start plus the elastic energy of the
+    # hydrostatically compressed column, sum V p^2 / (2 rho0 c0^2) (WCSPH releases it)
+    H, c0, dx = 0.292, m["params"]["c0"], 0.292 / 10
+    y = (np.arange(10) + 0.5) * dx
+    e_el = 5 * np.sum(dx * dx * (1000 * 9.81 * (H - y)) ** 2 / (2 * 1000 * c0 ** 2))
+    assert np.all(E[1:] < E[0] + 1.1 * e_el) and E[-1] < E[0]
+    assert "front_rms_rel_koshizuka_oka_1996_experiment_front" in m["errors"]
+    assert os.path.exists(os.path.join(out, "histories.png")) and os.path.exists(os.path.join(out, "snapshots.png"))
+    assert json.load(open(os.path.join(out, "metrics.json")))["headline_error"] in m["errors"]
+
+
+def test_impact_probe_columns_follow_set_probes(tmp_path):
+    m = run_case("dam-break-impact", scheme="wcsph", resolution=8, t_end=0.05, out=str(tmp_path),
+                 overrides={"probes": [0.05, 0.2]})
+    rows = list(csv.DictReader(open(os.path.join(str(tmp_path), "timeseries.csv"))))
+    assert [k for k in rows[0] if k.startswith("p_")] == ["p_0.05", "p_0.2"]
+    assert m["params"]["probes"] == [0.05, 0.2]
