@@ -65,4 +65,4 @@ def test_impact_probe_columns_follow_set_probes(tmp_path):
                  overrides={"probes": [0.05, 0.2]})
     rows = list(csv.DictReader(open(os.path.join(str(tmp_path), "timeseries.csv"))))
     assert [k for k in rows[0] if k.startswith("p_")] == ["p_0.05", "p_0.2"]
-    assert m["params"]["probes"] == [0.05, 0.2]
+    assert list(m["params"]["probes"]) == [0.05, 0.2]
