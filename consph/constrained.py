@@ -183,6 +183,8 @@ class Constrained:
         self._f_new = np.zeros_like(self.f)
         self._drho = np.zeros(nf)
         self._dr = np.zeros((nf, scene.dim))
+        self._dr_dyn = np.zeros((nf, scene.dim))
+        self._sigma_end = self.rho[:nf] / self.rho0 - 1.0
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nf)
         self.rates(self.f)
@@ -191,7 +193,6 @@ class Constrained:
         self.last = {}
         self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
         self._log = None
-        self._kick_factor, self._f_factor = 2.0, 2.0
 
     # ------------------------------------------------------------------ setup
     def _terms(self, scene):
@@ -308,7 +309,7 @@ class Constrained:
         coef = 0.5 * dt * dt
         lam = self.lam[:nf]
         self._dr[:] = 0.0
-        dlam_step = np.zeros(nf)
+        self._dr_dyn[:] = 0.0
         res0, res, k, cg_its, active = None, None, 0, 0, 0
         tol_in = CG_FRACTION * prm.tol
         while True:
@@ -333,18 +334,31 @@ class Constrained:
                 d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nf)
                 it, _ = cg(op, sigma, d, tol_in, prm.cg_max_iter)
                 cg_its += it
+            if k == 0:
+                # split off the drift: dlam = A^-1 sigma(r^{n+1}) - A^-1 sigma(r^n) is the part caused by
+                # this step's motion; A^-1 sigma(r^n) (the residual left by the last step) is corrected in
+                # position only, never turned into pressure or velocity
+                self._dlam_prev[:] = d
+                e = self._sigma_end
+                if self.unilateral:
+                    e = np.where((lam > 0.0) | (e > 0.0), e, 0.0)
+                d_err = np.zeros(nf)
+                if np.abs(e).max() > tol_in:
+                    cg(op, e, d_err, tol_in, prm.cg_max_iter)
+                d_dyn = d - d_err
+                jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+                       self.m, self.rho0, d_dyn, self._tmp)
+                self._dr_dyn[:] = -coef * self._tmp / self.m[:nf, None]
+                lam += d_dyn
             # r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2/(2 m_i)) grad_i sigma_j
             jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                    self.m, self.rho0, d, self._tmp)
             _displace(nf, coef, self.m, self._tmp, self.x, self._dr, b.lo, b.length, b.periodic)
-            lam += d
-            dlam_step += d
-            if k == 0:
-                self._dlam_prev[:] = d
             k += 1
         # seed velocity correction v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j; f^n carries lam^{n+1}
-        _kick(nf, self._kick_factor / dt, self._dr, self.v)
-        _kick(nf, self._f_factor / (dt * dt), self._dr, self.f)
+        self._sigma_end[:] = sigma
+        _kick(nf, 2.0 / dt, self._dr_dyn, self.v)
+        _kick(nf, 2.0 / (dt * dt), self._dr_dyn, self.f)
         vel_its = 0
         if prm.velocity == "rattle":
             vel_its = self._project_velocity(dt, sigma)
