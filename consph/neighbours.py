@@ -140,13 +140,22 @@ def _grid(x, lo, length, periodic, cell_size):
 
 @njit(cache=True, inline="always")
 def _image(d, length, periodic, a):
-    if periodic[a]:
+    """Minimum image of a coordinate difference (rint only when |d| > L/2: the same bits)."""
+    if periodic[a] and abs(d) > 0.5 * length[a]:
         return d - length[a] * np.rint(d / length[a])
     return d
 
 
 @njit(cache=True, parallel=True)
-def _count(x, length, periodic, cutoff2, cell_of, start, order, adj, counts):
+def _gather(x, order, xs):
+    """xs[s] = x[order[s]]: positions in cell order, so a cell's particles are contiguous."""
+    for s in prange(order.size):
+        for a in range(x.shape[1]):
+            xs[s, a] = x[order[s], a]
+
+
+@njit(cache=True, parallel=True)
+def _count(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, counts):
     n, dim = x.shape
     for i in prange(n):
         cnt = 0
@@ -155,12 +164,11 @@ def _count(x, length, periodic, cutoff2, cell_of, start, order, adj, counts):
             if c < 0:
                 break
             for s in range(start[c], start[c + 1]):
-                j = order[s]
-                if j == i:
+                if order[s] == i:
                     continue
                 r2 = 0.0
                 for a in range(dim):
-                    d = _image(x[i, a] - x[j, a], length, periodic, a)
+                    d = _image(x[i, a] - xs[s, a], length, periodic, a)
                     r2 += d * d
                 if r2 <= cutoff2:
                     cnt += 1
@@ -168,7 +176,7 @@ def _count(x, length, periodic, cutoff2, cell_of, start, order, adj, counts):
 
 
 @njit(cache=True, parallel=True)
-def _fill(x, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices, rij, dist):
+def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices, rij, dist):
     n, dim = x.shape
     for i in prange(n):
         p = offsets[i]
@@ -182,12 +190,12 @@ def _fill(x, length, periodic, cutoff2, cell_of, start, order, adj, offsets, ind
                     continue
                 r2 = 0.0
                 for a in range(dim):
-                    d = _image(x[i, a] - x[j, a], length, periodic, a)
+                    d = _image(x[i, a] - xs[s, a], length, periodic, a)
                     r2 += d * d
                 if r2 <= cutoff2:
                     indices[p] = j
                     for a in range(dim):
-                        rij[p, a] = _image(x[i, a] - x[j, a], length, periodic, a)
+                        rij[p, a] = _image(x[i, a] - xs[s, a], length, periodic, a)
                     dist[p] = np.sqrt(r2)
                     p += 1
 
@@ -232,14 +240,16 @@ def build(x, box, cutoff, cell_size=None):
     n = x.shape[0]
     counts = np.empty(n, dtype=np.int64)
     c2 = cutoff * cutoff
-    _count(x, box.length, box.periodic, c2, cell_of, start, order, adj, counts)
+    xs = np.empty_like(x)
+    _gather(x, order, xs)
+    _count(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, counts)
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     nnz = int(offsets[-1])
     indices = np.empty(nnz, dtype=np.int64)
     rij = np.empty((nnz, x.shape[1]))
     dist = np.empty(nnz)
-    _fill(x, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices, rij, dist)
+    _fill(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices, rij, dist)
     return NeighbourList(offsets, indices, rij, dist, cutoff)
 
 
