@@ -83,7 +83,16 @@ class FreeSurface:
     """The fluid has a free surface: particles may separate (unilateral constraints)."""
 
 
-TERMS = (Viscosity, ArtificialViscosity, BodyForce, Gravity, DensityDiffusion, Walls, FreeSurface)
+@dataclass(frozen=True)
+class Shifting:
+    """Particle shifting (Lind et al. 2012), D = A h |v| dt with A in (0, 6]; no free surface."""
+    A: float = 2.0
+
+    def __post_init__(self):
+        check_range("shifting.A", self.A, 0.0, 6.0, lo_open=True)
+
+
+TERMS = (Viscosity, ArtificialViscosity, BodyForce, Gravity, DensityDiffusion, Walls, FreeSurface, Shifting)
 
 
 @dataclass(frozen=True)
@@ -126,6 +135,8 @@ class Scene:
         n_wall = pa.n - pa.n_fluid
         if n_wall and not self.has(Walls):
             raise ParameterError("terms", "wall particles without Walls()", "declare Walls() or remove the walls")
+        if self.has(Shifting) and self.has(FreeSurface):
+            raise ParameterError("shifting", True, "only in scenes without a free surface")
         if self.has(Walls) and not n_wall:
             raise ParameterError("terms", "Walls() without wall particles", "add wall particles or drop Walls()")
         for a in range(pa.dim):

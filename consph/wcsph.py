@@ -26,7 +26,8 @@ from .errors import ParameterError, check_range
 from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
 from .rates import fluid_rates, viscous_eigenvalue
-from .scene import ArtificialViscosity, DensityDiffusion, Viscosity, Walls
+from .scene import ArtificialViscosity, DensityDiffusion, Shifting, Viscosity, Walls
+from .shifting import shift
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,7 @@ class WCSPH:
         self._body = scene.body_acceleration()
         self._walls = scene.has(Walls)
         self._pressure = np.zeros(1)
+        self._shifting = scene.term(Shifting)
 
     def rates(self, f, drho):
         """Seed steps 2-3: EOS, wall extrapolation, RATES at the current state, into f, drho."""
@@ -151,6 +153,14 @@ class WCSPH:
         self.rates(self._f_new, self._drho_new)
         # 4. corrector: v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n), rho^{n+1} likewise
         correct(self.nf, dt, self.v, self.f, self._f_new, self.rho, self.drho, self._drho_new)
+        # 5. optional particle shifting, delta r = -D grad C (Lind et al. 2012)
+        if self._shifting is not None:
+            s, nl = self.scene, self.neighbours.nl
+            if not hasattr(self, "_dr"):
+                self._dr, self._dv, self._drs = np.zeros_like(self.f), np.zeros_like(self.f), np.zeros(self.nf)
+            shift(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist, self.x,
+                  self.v, self.rho, self.m, self._shifting.A, dt, self._dr, self._dv, self._drs, b.lo, b.length,
+                  b.periodic)
         self.t += dt
         self.n_steps += 1
         return check_state(self.x, self.v, self.rho, self.nf, b, self.scene.rho0,

@@ -203,3 +203,33 @@ def test_one_and_two_threads_bit_identical():
         out.append((sim.x.copy(), sim.v.copy(), sim.rho.copy()))
     for a, b in zip(*out):
         assert np.array_equal(a, b)
+
+
+def test_shifting_reorders_a_disordered_lattice(rng):
+    """Shifting lowers the spread of the particle concentration C = sum_b V_b W_ab and keeps momentum."""
+    from consph.kernels import KERNELS
+    s = periodic_box(n=16, terms=[sc.Viscosity(1e-3), sc.Shifting(2.0)], u_ref=0.1)
+    sim = WCSPH(s, WCSPHParams(c0=1.0))
+    sim.x[:] = s.wrapped(sim.x + 0.15 * s.dx * rng.standard_normal(sim.x.shape))
+    sim.v[:] = 0.05
+    sim.rates(sim.f, sim.drho)
+
+    def spread():
+        nl = build(sim.x, s.box, s.support)
+        k = KERNELS["cubic_spline"]
+        rows = np.repeat(np.arange(sim.nf), np.diff(nl.offsets))
+        C = np.bincount(rows, k.W(nl.dist, s.h, 2) * s.dx ** 2, minlength=sim.nf) + k.W(0.0, s.h, 2) * s.dx ** 2
+        return C.std()
+    c0, p0 = spread(), momentum(sim.v, sim.m, sim.nf)
+    for _ in range(40):
+        sim.step(sim.stable_dt())
+    assert spread() < 0.5 * c0
+    assert np.allclose(momentum(sim.v, sim.m, sim.nf), p0, rtol=0.02)
+
+
+def test_shifting_with_free_surface_is_refused():
+    b = sc.SceneBuilder(dim=2, dx=0.1, rho0=1000.0)
+    b.add_block([0, 0], [1, 1])
+    with pytest.raises(Exception, match="shifting"):
+        b.build(box=([0, 0], [1, 1]), periodic=(True, True), terms=[sc.Shifting(), sc.FreeSurface()],
+                h_factor=1.3, kernel="cubic_spline", u_ref=1.0)

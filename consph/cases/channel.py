@@ -18,7 +18,7 @@ from .. import analytic
 from ..errors import check_range
 from ..kernels import get_kernel
 from ..particles import MOVING_WALL, WALL
-from ..scene import BodyForce, SceneBuilder, Viscosity, Walls
+from ..scene import BodyForce, SceneBuilder, Shifting, Viscosity, Walls
 from .base import Case, CaseParams
 
 L = 1e-3
@@ -71,6 +71,8 @@ class Channel(Case):
         terms = [Viscosity(p.nu, p.viscosity), Walls()]
         if not self.couette:
             terms.append(BodyForce((p.F, 0.0)))
+        if p.shifting:
+            terms.append(Shifting())
         return b.build(box=([0.0, -layers * dx], [lx, L + layers * dx]), periodic=(True, False),
                        terms=terms, h_factor=p.h_factor, kernel=p.kernel, u_ref=self.u_ref(p), name=self.name)
 

@@ -39,7 +39,8 @@ import numpy as np
 from ..errors import check_range
 from ..kernels import get_kernel
 from ..particles import WALL
-from ..scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity, SceneBuilder, Viscosity, Walls
+from ..scene import (ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity, SceneBuilder, Shifting,
+                     Viscosity, Walls)
 from .base import Case, CaseParams
 from .dambreak_io import compare_front, compare_pressure, draw_histories, draw_snapshots, load_reference
 
@@ -113,6 +114,8 @@ class DamBreak(Case):
             terms.append(ArtificialViscosity(p.alpha))
         if p.delta > 0:
             terms.append(DensityDiffusion(p.delta))
+        if p.shifting:
+            terms.append(Shifting())          # refused by the scene: a dam break has a free surface
         t = layers * dx
         s = b.build(box=([-t, -t], [self.tank + t, 2.0 * self.wall]), periodic=(False, False), terms=terms,
                     h_factor=p.h_factor, kernel=p.kernel, u_ref=self.u_ref(), name=self.name)
