@@ -44,7 +44,28 @@ def _parser():
     r.add_argument("--out", default=None)
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     r.add_argument("--quiet", action="store_true")
+    w = sub.add_parser("sweep", help="run a grid of runs and write sweep.csv and figures")
+    w.add_argument("case")
+    w.add_argument("--schemes", default="wcsph")
+    w.add_argument("--resolutions", required=True)
+    w.add_argument("--t-end", type=float, default=None)
+    w.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2")
+    w.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    w.add_argument("--jobs", type=int, default=1)
+    w.add_argument("--executor", default="local", help="local, dask:ADDRESS or mpi")
+    w.add_argument("--out", default=None)
     return ap
+
+
+def parse_sweeps(items):
+    """--sweep key=v1,v2 -> {key: [v1, v2]} (a bracketed list stays one value)."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError("--sweep", item, "key=v1,v2,...")
+        k, v = item.split("=", 1)
+        out[k.strip()] = [parse_value(t) for t in v.split(",") if t.strip()]
+    return out
 
 
 def main(argv=None):
@@ -54,6 +75,19 @@ def main(argv=None):
             from .cases import CASES
             for c in CASES.values():
                 print(f"{c.name:18s} {c.description} [default scheme {c.default_scheme}]")
+            return 0
+        if args.cmd == "sweep":
+            from .sweep import executor_from_spec, run_sweep
+            try:
+                res = [int(r) for r in args.resolutions.split(",")]
+            except ValueError:
+                raise ParameterError("--resolutions", args.resolutions, "comma-separated integers") from None
+            rows = run_sweep(args.case, args.schemes.split(","), res, sweeps=parse_sweeps(args.sweep),
+                             fixed=parse_sets(args.set), t_end=args.t_end, out=args.out, jobs=args.jobs,
+                             executor=executor_from_spec(args.executor, args.jobs))
+            for r in rows:
+                print(f"{r['scheme']:12s} N={r['resolution']:<5} {r['status']:7s} wall {float(r['wall_time_s']):8.2f} s  "
+                      f"{r['headline_error']} = {float(r['headline_value']):.4g}")
             return 0
         from .simulate import run_case
         m = run_case(args.case, scheme=args.scheme, resolution=args.resolution, t_end=args.t_end,

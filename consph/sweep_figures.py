@@ -1,0 +1,71 @@
+"""Figures of a sweep: error against wall time, error against resolution, time per step against N."""
+import math
+import os
+
+import numpy as np
+
+
+def fit_power(x, y):
+    """Exponent and prefactor of y = c x^k by least squares in log-log; (nan, nan) for < 2 points."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if ok.sum() < 2:
+        return float("nan"), float("nan")
+    k, c = np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)
+    return float(k), float(math.exp(c))
+
+
+def _f(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def _by_scheme(rows):
+    out = {}
+    for r in rows:
+        if r.get("status") == "ok":
+            out.setdefault(r["scheme"], []).append(r)
+    return out
+
+
+def draw_all(out, rows, case):
+    """pareto.png, convergence.png, cost.png into ``out``; returns the fitted exponents."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fits = {}
+    groups = _by_scheme(rows)
+    name = next((r["headline_error"] for r in rows if r.get("headline_error")), "error")
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for s, rs in groups.items():
+        w, e = [_f(r["wall_time_s"]) for r in rs], [_f(r["headline_value"]) for r in rs]
+        ax.loglog(w, e, "o-", label=s)
+        for r, wi, ei in zip(rs, w, e):
+            ax.annotate(f"N={r['resolution']}", (wi, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set(xlabel="wall time (s)", ylabel=name, title=f"{case}: error against wall time")
+    ax.legend(), ax.grid(alpha=0.3, which="both")
+    fig.tight_layout(), fig.savefig(os.path.join(out, "pareto.png"), dpi=120), plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for s, rs in groups.items():
+        n, e = [_f(r["resolution"]) for r in rs], [_f(r["headline_value"]) for r in rs]
+        k, _ = fit_power(n, e)
+        fits[f"order_{s}"] = -k
+        ax.loglog(n, e, "o-", label=f"{s}: order {-k:.2f}")
+    ax.set(xlabel="resolution N", ylabel=name, title=f"{case}: convergence")
+    ax.legend(), ax.grid(alpha=0.3, which="both")
+    fig.tight_layout(), fig.savefig(os.path.join(out, "convergence.png"), dpi=120), plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 4))
+    for s, rs in groups.items():
+        n = [_f(r["n_fluid"]) for r in rs]
+        t = [_f(r["wall_time_s"]) / max(_f(r["n_steps"]), 1.0) for r in rs]
+        k, _ = fit_power(n, t)
+        fits[f"step_time_exponent_{s}"] = k
+        ax.loglog(n, t, "o-", label=f"{s}: N^{k:.2f}")
+    ax.set(xlabel="fluid particles", ylabel="wall time per step (s)", title=f"{case}: cost per step")
+    ax.legend(), ax.grid(alpha=0.3, which="both")
+    fig.tight_layout(), fig.savefig(os.path.join(out, "cost.png"), dpi=120), plt.close(fig)
+    return fits

@@ -1,0 +1,45 @@
+"""Sweeps end to end: CSV and figures hold the runs' numbers; an interrupted sweep resumes."""
+import json
+import os
+
+import numpy as np
+
+from consph.cli import main
+from consph.sweep import read_csv, run_dir
+from consph.sweep_figures import fit_power
+
+
+def test_two_point_sweep_writes_csv_and_figures(tmp_path):
+    out = str(tmp_path / "sw")
+    rc = main(["sweep", "poiseuille", "--schemes", "wcsph", "--resolutions", "8,10", "--t-end", "0.02",
+               "--sweep", "cfl=0.2", "--set", "vtk_every=0", "--out", out])
+    assert rc == 0
+    rows = read_csv(os.path.join(out, "sweep.csv"))
+    assert [int(r["resolution"]) for r in rows] == [8, 10]
+    for r in rows:
+        m = json.load(open(os.path.join(run_dir(out, {"scheme": "wcsph", "resolution": int(r["resolution"]),
+                                                       "cfl": 0.2}), "metrics.json")))
+        assert float(r["wall_time_s"]) == m["wall_time_s"] and int(r["n_steps"]) == m["n_steps"]
+        assert float(r["headline_value"]) == m["errors"][m["headline_error"]] and float(r["peak_memory_mb"]) > 10
+        assert m["params"]["cfl"] == 0.2
+    for f in ("pareto.png", "convergence.png", "cost.png"):
+        assert os.path.getsize(os.path.join(out, f)) > 1000
+
+
+def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
+    out = str(tmp_path / "sw")
+    args = ["sweep", "couette", "--resolutions", "8,10", "--t-end", "0.01", "--set", "vtk_every=0", "--out", out]
+    assert main(args) == 0
+    done = os.path.join(run_dir(out, {"scheme": "wcsph", "resolution": 8}), "metrics.json")
+    lost = os.path.join(run_dir(out, {"scheme": "wcsph", "resolution": 10}), "metrics.json")
+    stamp = os.path.getmtime(done)
+    os.remove(lost)                       # as if the sweep had been killed during the second run
+    assert main(args) == 0
+    assert os.path.getmtime(done) == stamp and os.path.exists(lost)
+    assert len(read_csv(os.path.join(out, "sweep.csv"))) == 2
+
+
+def test_fit_power_recovers_exponent():
+    x = np.array([10.0, 20.0, 40.0, 80.0])
+    k, c = fit_power(x, 3.0 * x ** -1.7)
+    assert np.isclose(k, -1.7) and np.isclose(c, 3.0)
