@@ -183,8 +183,7 @@ class Constrained:
         self._f_new = np.zeros_like(self.f)
         self._drho = np.zeros(nf)
         self._dr = np.zeros((nf, scene.dim))
-        self._dr_dyn = np.zeros((nf, scene.dim))
-        self._sigma_end = self.rho[:nf] / self.rho0 - 1.0
+        self._dlam = np.zeros(nf)
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nf)
         self.rates(self.f)
@@ -302,15 +301,47 @@ class Constrained:
         return it
 
     def solve(self, dt):
-        """Stage 4 (see the module docstring): Gauss-Newton projection, velocity correction."""
+        """Stage 4 (see the module docstring): position projection, then velocity projection."""
         t0 = time.perf_counter()
+        prm, nf = self.params, self.nf
+        res0, res, k, its = self._project_positions(dt)
+        if prm.velocity == "rattle":
+            # v' = v^{n+1} + (1/dt) sum_j Omega_ij dlam_j: the position multiplier acts for dt/2 (RATTLE)
+            _kick(nf, 1.0 / dt, self._dr, self.v)
+            vel_its = self._project_velocity(dt, self.rho[:nf] / self.rho0 - 1.0)
+        else:
+            # the seed: v' = v^{n+1} + (2/dt) sum_j Omega_ij lam_j, and lam^{n+1} = lam^n + dlam
+            _kick(nf, 2.0 / dt, self._dr, self.v)
+            _kick(nf, 2.0 / (dt * dt), self._dr, self.f)
+            self.lam[:nf] += self._dlam
+            vel_its = 0
+        active = int(np.count_nonzero(self.lam[:nf] > 0.0)) if self.unilateral else 0
+        el = time.perf_counter() - t0
+        self.last = dict(step=self.n_steps + 1, t=self.t + dt, dt=dt, residual_before=res0, residual_after=res,
+                         gn_iters=k, cg_iters=its, vel_iters=vel_its, active=active, solve_s=el)
+        st = self.stats
+        st["gn_iters"] += k
+        st["cg_iters"] += its
+        st["vel_iters"] += vel_its
+        st["solve_s"] += el
+        st["max_residual"] = max(st["max_residual"], res)
+
+    def _project_positions(self, dt):
+        """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol.
+
+        A = (dt^2/2) J M^-1 J^T with J at the current iterate (symmetric positive
+        semi-definite).  dlam is a one-off position correction (it is not added to lam:
+        a kinematic density error, such as a sheared lattice's, must not become
+        pressure).  Unilateral: the total lam^n + dlam >= 0 with sigma(r') <= 0.
+        Returns (residual before, residual after, iterations, inner iterations).
+        """
         s, prm, nf = self.scene, self.params, self.nf
         b = s.box
         coef = 0.5 * dt * dt
         lam = self.lam[:nf]
         self._dr[:] = 0.0
-        self._dr_dyn[:] = 0.0
-        res0, res, k, cg_its, active = None, None, 0, 0, 0
+        self._dlam[:] = 0.0
+        res0, k, its = None, 0, 0
         tol_in = CG_FRACTION * prm.tol
         while True:
             nl = self.neighbours.update(self.x)
@@ -319,63 +350,40 @@ class Constrained:
             res = self._residual(sigma)
             res0 = res if res0 is None else res0
             if res <= prm.tol:
-                break
+                return res0, res, k, its
             if k == prm.max_iter:
-                raise RunFailed("constraint solve", self.n_steps + 1, self.t + dt, None,
+                raise RunFailed("constraint solve", self.n_steps + 1, self.t + dt, int(np.argmax(np.abs(sigma))),
                                 f"max residual {res:.3g} > tol {prm.tol:g} after {k} Gauss-Newton iterations "
-                                f"({cg_its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
+                                f"({its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
             op = self._operator(nl, coef)
             if self.unilateral:
-                svec = sigma + op.matvec(lam)           # s = sigma + A lam: sigma without lam's effect
-                mu = lam.copy()
-                cg_its += self._qp(op, svec, mu, tol_in)
-                d = mu - lam
+                tot = lam + self._dlam
+                svec = sigma + op.matvec(tot)             # sigma without the total position multiplier
+                mu = tot.copy()
+                its += self._qp(op, svec, mu, tol_in)
+                d = mu - tot
             else:
                 d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nf)
                 it, _ = cg(op, sigma, d, tol_in, prm.cg_max_iter)
-                cg_its += it
+                its += it
             if k == 0:
-                # split off the drift: dlam = A^-1 sigma(r^{n+1}) - A^-1 sigma(r^n) is the part caused by
-                # this step's motion; A^-1 sigma(r^n) (the residual left by the last step) is corrected in
-                # position only, never turned into pressure or velocity
                 self._dlam_prev[:] = d
-                e = self._sigma_end
-                if self.unilateral:
-                    e = np.where((lam > 0.0) | (e > 0.0), e, 0.0)
-                d_err = np.zeros(nf)
-                if np.abs(e).max() > tol_in:
-                    cg(op, e, d_err, tol_in, prm.cg_max_iter)
-                d_dyn = d - d_err
-                jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-                       self.m, self.rho0, d_dyn, self._tmp)
-                self._dr_dyn[:] = -coef * self._tmp / self.m[:nf, None]
-                lam += d_dyn
+            self._dlam += d
             # r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2/(2 m_i)) grad_i sigma_j
             jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                    self.m, self.rho0, d, self._tmp)
             _displace(nf, coef, self.m, self._tmp, self.x, self._dr, b.lo, b.length, b.periodic)
             k += 1
-        # seed velocity correction v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j; f^n carries lam^{n+1}
-        self._sigma_end[:] = sigma
-        _kick(nf, 2.0 / dt, self._dr_dyn, self.v)
-        _kick(nf, 2.0 / (dt * dt), self._dr_dyn, self.f)
-        vel_its = 0
-        if prm.velocity == "rattle":
-            vel_its = self._project_velocity(dt, sigma)
-        if self.unilateral:
-            active = int(np.count_nonzero(lam > 0.0))
-        el = time.perf_counter() - t0
-        self.last = dict(step=self.n_steps + 1, t=self.t + dt, dt=dt, residual_before=res0, residual_after=res,
-                         gn_iters=k, cg_iters=cg_its, vel_iters=vel_its, active=active, solve_s=el)
-        st = self.stats
-        st["gn_iters"] += k
-        st["cg_iters"] += cg_its
-        st["vel_iters"] += vel_its
-        st["solve_s"] += el
-        st["max_residual"] = max(st["max_residual"], res)
 
     def _project_velocity(self, dt, sigma):
-        """RATTLE: A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu (unilateral with the gap -min(sigma, 0)/2)."""
+        """RATTLE (Andersen 1983): J v'' = 0 by v'' = v' - (dt/2) M^-1 J^T dmu; lam^{n+1} = lam^n + dmu.
+
+        J v includes the wall velocities (moving walls).  Solved as A x = (dt/2) J v'
+        with A = (dt^2/2) J M^-1 J^T and x = dmu / 2.  Unilateral (free surface): the
+        total lam^{n+1} >= 0, (J v'')_j <= -min(sigma_j, 0) / dt (a surface particle may
+        close its density deficit in one step, no faster) and complementarity.
+        f^n is updated to carry lam^{n+1} for the next predictor.
+        """
         s, prm, nf = self.scene, self.params, self.nf
         nl = self.neighbours.nl
         coef = 0.5 * dt * dt
@@ -384,17 +392,20 @@ class Constrained:
             self.m, self.rho0, self.v, jv)
         rhs = 0.5 * dt * jv
         op = self._operator(nl, coef)
-        mu = np.zeros(nf)
         if self.unilateral:
-            rhs += 0.5 * np.minimum(sigma, 0.0)
-            if not np.any(rhs > 0.0):
-                return 0
-            it = self._qp(op, rhs, mu, CG_FRACTION * prm.tol)
+            x0 = 0.5 * self.lam[:nf]
+            svec = rhs + 0.5 * np.minimum(sigma, 0.0) + op.matvec(x0)
+            x = x0.copy()
+            it = self._qp(op, svec, x, CG_FRACTION * prm.tol)
+            x -= x0
         else:
-            it, _ = cg(op, rhs, mu, CG_FRACTION * prm.tol, prm.cg_max_iter)
+            x = np.zeros(nf)
+            it, _ = cg(op, rhs, x, CG_FRACTION * prm.tol, prm.cg_max_iter)
         jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-               self.m, self.rho0, mu, self._tmp)
+               self.m, self.rho0, x, self._tmp)
         self.v[:nf] -= dt * self._tmp / self.m[:nf, None]
+        self.f -= 2.0 * self._tmp / self.m[:nf, None]
+        self.lam[:nf] += 2.0 * x
         return it
 
     # ------------------------------------------------------------------ outputs

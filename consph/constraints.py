@@ -190,7 +190,11 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
 
 @njit(cache=True, parallel=True)
 def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
-    """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), u_k = 0 for walls; (nf,)."""
+    """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), (nf,).
+
+    ``u`` is (nf, dim) (walls held still: u_k = 0) or (N, dim) with the wall rows'
+    velocities, so that J v = d sigma / dt includes moving walls.
+    """
     c = norm(kid, dim, h) / h
     rmax = support * h
     for j in prange(nf):
@@ -203,7 +207,7 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
             F = c * dw_q(kid, r / h, dim) / r
             du = 0.0
             for d in range(dim):
-                uk = u[k, d] if k < nf else 0.0
+                uk = u[k, d] if k < u.shape[0] else 0.0
                 du += rij[q, d] * (u[j, d] - uk)
             s += m[k] * F * du
         out[j] = s / rho0
