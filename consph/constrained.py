@@ -77,7 +77,8 @@ from .solvers import Operator, cg, mprgp, osqp_solve
 VELOCITY_MODES = ("rattle", "seed")
 QP_SOLVERS = ("auto", "osqp", "mprgp")
 OSQP_MAX_N = 1000       # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
-CG_FRACTION = 0.25      # inner solves stop at max |linear residual| <= CG_FRACTION * tol
+CG_FRACTION = 0.25      # inner position solves stop at max |linear residual| <= CG_FRACTION * tol
+VEL_FRACTION = 0.01     # velocity projection: the drift left, dt max |J v''|, is <= 2 VEL_FRACTION * tol
 
 
 @dataclass(frozen=True)
@@ -267,15 +268,19 @@ class Constrained:
         self.t += dt
         self.n_steps += 1
         return check_state(self.x, self.v, self.rho, self.nf, b, self.rho0,
-                           self.params.rho_err_bound, self.n_steps, self.t)
+                           self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
 
-    def _residual(self, sigma):
+    def _residual(self, sigma, total=None):
         """Constraint violation: max |sigma| (equality; mean removed in fully periodic scenes), or
-        max(max sigma^+, max over lam_j > 0 of |sigma_j|) (unilateral)."""
+        max(max sigma^+, max over total_j > 0 of |sigma_j|) (unilateral; ``total`` is the position
+        multiplier lam^n + dlam, whose complementarity with sigma is checked)."""
         if self.unilateral:
-            act = self.lam[:self.nf] > 0.0
             r = max(0.0, float(sigma.max()))
-            return max(r, float(np.abs(sigma[act]).max())) if act.any() else r
+            if total is not None:
+                act = total > 0.0
+                if act.any():
+                    r = max(r, float(np.abs(sigma[act]).max()))
+            return r
         if self.project:
             return float(np.abs(sigma - sigma.mean()).max())
         return float(np.abs(sigma).max())
@@ -306,8 +311,9 @@ class Constrained:
         prm, nf = self.params, self.nf
         res0, res, k, its = self._project_positions(dt)
         if prm.velocity == "rattle":
-            # v' = v^{n+1} + (1/dt) sum_j Omega_ij dlam_j: the position multiplier acts for dt/2 (RATTLE)
-            _kick(nf, 1.0 / dt, self._dr, self.v)
+            # positions were projected without a velocity kick (post-stabilisation): RATTLE's kick
+            # (1/dt) sum_j Omega_ij dlam_j lies in the range of M^-1 J^T, which the velocity projection
+            # removes exactly, and a kinematic correction must not become pressure
             vel_its = self._project_velocity(dt, self.rho[:nf] / self.rho0 - 1.0)
         else:
             # the seed: v' = v^{n+1} + (2/dt) sum_j Omega_ij lam_j, and lam^{n+1} = lam^n + dlam
@@ -347,7 +353,7 @@ class Constrained:
             nl = self.neighbours.update(self.x)
             density(nf, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nf])
             sigma = self.rho[:nf] / self.rho0 - 1.0
-            res = self._residual(sigma)
+            res = self._residual(sigma, None if k == 0 else lam + self._dlam)
             res0 = res if res0 is None else res0
             if res <= prm.tol:
                 return res0, res, k, its
@@ -396,11 +402,11 @@ class Constrained:
             x0 = 0.5 * self.lam[:nf]
             svec = rhs + 0.5 * np.minimum(sigma, 0.0) + op.matvec(x0)
             x = x0.copy()
-            it = self._qp(op, svec, x, CG_FRACTION * prm.tol)
+            it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
             x -= x0
         else:
             x = np.zeros(nf)
-            it, _ = cg(op, rhs, x, CG_FRACTION * prm.tol, prm.cg_max_iter)
+            it, _ = cg(op, rhs, x, VEL_FRACTION * prm.tol, prm.cg_max_iter)
         jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                self.m, self.rho0, x, self._tmp)
         self.v[:nf] -= dt * self._tmp / self.m[:nf, None]

@@ -13,7 +13,7 @@ _REMEDY = {
 
 
 @njit(cache=True)
-def _scan(x, v, rho, nf, lo, hi, periodic, rho0, bound):
+def _scan(x, v, rho, nf, lo, hi, periodic, rho0, bound, one_sided):
     """(code, worst particle, value): first failed check among NaN, escape, density."""
     dim = x.shape[1]
     worst, wval = -1, 0.0
@@ -28,7 +28,8 @@ def _scan(x, v, rho, nf, lo, hi, periodic, rho0, bound):
             if not periodic[d] and (x[a, d] < lo[d] or x[a, d] > hi[d]):
                 return ESCAPED, a, x[a, d]
     for a in range(nf):
-        e = abs(rho[a] / rho0 - 1.0)
+        e = rho[a] / rho0 - 1.0
+        e = max(e, 0.0) if one_sided else abs(e)
         if e > wval:
             worst, wval = a, e
     if wval > bound:
@@ -36,15 +37,18 @@ def _scan(x, v, rho, nf, lo, hi, periodic, rho0, bound):
     return 0, worst, wval
 
 
-def check_state(x, v, rho, nf, box, rho0, bound, step, t):
-    """Raise RunFailed naming step, time, worst particle and check; else return max |rho/rho0 - 1|."""
-    code, a, val = _scan(x, v, rho, nf, box.lo, box.hi, box.periodic, rho0, bound)
+def check_state(x, v, rho, nf, box, rho0, bound, step, t, one_sided=False):
+    """Raise RunFailed naming step, time, worst particle and check; else return max |rho/rho0 - 1|.
+
+    ``one_sided``: only compression counts (free surfaces, where a kernel deficit is no error).
+    """
+    code, a, val = _scan(x, v, rho, nf, box.lo, box.hi, box.periodic, rho0, bound, one_sided)
     if code == NAN:
         raise RunFailed("nan", step, t, a, f"non-finite state at x = {x[a].tolist()}", _REMEDY[NAN])
     if code == ESCAPED:
         raise RunFailed("escaped", step, t, a, f"particle left the domain at x = {x[a].tolist()}", _REMEDY[ESCAPED])
     if code == DENSITY:
-        raise RunFailed("density", step, t, a, f"|rho/rho0 - 1| = {val:.3g} > bound {bound:g}", _REMEDY[DENSITY])
+        raise RunFailed("density", step, t, a, f"{'rho/rho0 - 1' if one_sided else '|rho/rho0 - 1|'} = {val:.3g} > bound {bound:g}", _REMEDY[DENSITY])
     return val
 
 
