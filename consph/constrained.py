@@ -76,9 +76,11 @@ from .solvers import Operator, cg, mprgp, osqp_solve
 
 VELOCITY_MODES = ("rattle", "seed")
 QP_SOLVERS = ("auto", "osqp", "mprgp")
-OSQP_MAX_N = 1000       # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
+OSQP_MAX_N = 100        # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
+                        # (dam break, 800 fluid: OSQP 0.35 s per step, MPRGP 0.035 s)
 CG_FRACTION = 0.25      # inner position solves stop at max |linear residual| <= CG_FRACTION * tol
-VEL_FRACTION = 0.01     # velocity projection: the drift left, dt max |J v''|, is <= 2 VEL_FRACTION * tol
+ACTIVE_REL = 1e-8       # a multiplier counts as active above ACTIVE_REL x the largest
+VEL_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -173,6 +175,7 @@ class Constrained:
         density(nf, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nf])
         self.lam = np.zeros(pa.n + 1)
         self.lam[-1] = self.rho0
+        self.lam[:nf] = pa.p[:nf] * self.m[:nf] / self.rho0    # an initial pressure field: lam = p V0
         has_fs = scene.has(FreeSurface)
         if params.unilateral and not has_fs:
             raise ParameterError("unilateral", True, "only for scenes that declare FreeSurface()")
@@ -276,8 +279,8 @@ class Constrained:
         multiplier lam^n + dlam, whose complementarity with sigma is checked)."""
         if self.unilateral:
             r = max(0.0, float(sigma.max()))
-            if total is not None:
-                act = total > 0.0
+            if total is not None and total.max() > 0.0:
+                act = total > ACTIVE_REL * total.max()      # below it: zero to the QP's precision
                 if act.any():
                     r = max(r, float(np.abs(sigma[act]).max()))
             return r
@@ -461,7 +464,7 @@ class Constrained:
 def make_constrained(scene, p):
     """The constrained scheme from case parameters ``p`` (consph.cases.base.CaseParams)."""
     kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound)
-    for name in ("max_iter", "velocity"):
+    for name in ("max_iter", "velocity", "qp_solver"):
         if hasattr(p, name):
             kw[name] = getattr(p, name)
     return Constrained(scene, ConstrainedParams(**kw))

@@ -18,6 +18,7 @@ class CaseParams:
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
+    max_iter, velocity, qp_solver: constrained scheme (consph.constrained.ConstrainedParams)
     """
     kernel: str = "cubic_spline"
     h_factor: float = 1.3
@@ -33,6 +34,9 @@ class CaseParams:
     dt: float | None = None
     vtk_every: int = 1000
     rho_err_bound: float = 0.1
+    max_iter: int = 20
+    velocity: str = "rattle"
+    qp_solver: str = "auto"
 
     def __post_init__(self):
         get_kernel(self.kernel)

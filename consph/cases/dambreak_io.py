@@ -104,7 +104,7 @@ def draw_snapshots(path, snaps, case, p):
     """Particles coloured by pressure at the snapshot times (PNG)."""
     plt = _plt()
     fig, axes = plt.subplots(1, len(snaps), figsize=(3.6 * len(snaps), 3.0), squeeze=False)
-    pmax = max(float(np.max(s["p"][s["kind"] == 0])) for s in snaps) or 1.0
+    pmax = max(float(np.percentile(s["p"][s["kind"] == 0], 99)) for s in snaps) or 1.0   # spikes clipped
     for ax, s in zip(axes[0], snaps):
         f = s["kind"] == 0
         ax.scatter(s["x"][~f, 0], s["x"][~f, 1], s=1, c="0.6", linewidths=0)
