@@ -385,13 +385,17 @@ class Constrained:
             k += 1
 
     def _project_velocity(self, dt, sigma):
-        """RATTLE (Andersen 1983): J v'' = 0 by v'' = v' - (dt/2) M^-1 J^T dmu; lam^{n+1} = lam^n + dmu.
+        """Velocity projection: J v'' = 0 by v'' = v' - dt M^-1 J^T dlam; lam^{n+1} = lam^n + dlam.
 
-        J v includes the wall velocities (moving walls).  Solved as A x = (dt/2) J v'
-        with A = (dt^2/2) J M^-1 J^T and x = dmu / 2.  Unilateral (free surface): the
-        total lam^{n+1} >= 0, (J v'')_j <= -min(sigma_j, 0) / dt (a surface particle may
-        close its density deficit in one step, no faster) and complementarity.
-        f^n is updated to carry lam^{n+1} for the next predictor.
+        The predictor and corrector applied lam^n for the whole step (dt/2 each), so the
+        increment dlam replaces lam^n by lam^{n+1} over the whole step: the seed's factor,
+        v' = v + (2/dt) Omega lam = v - dt M^-1 J^T lam.  (Taking dt/2, RATTLE's end-of-step
+        half, makes a pressure error e return as -e the next step: measured on a still
+        column, the error never decays.)  Solved as A dlam = (dt/2) J v' with
+        A = (dt^2/2) J M^-1 J^T; J v includes the wall velocities (moving walls).
+        Unilateral (free surface): the total lam^{n+1} >= 0, (J v'')_j <= -min(sigma_j, 0)/dt
+        (a surface particle may close its density deficit in one step, no faster) and
+        complementarity.  f^n is updated to carry lam^{n+1} for the next predictor.
         """
         s, prm, nf = self.scene, self.params, self.nf
         nl = self.neighbours.nl
@@ -402,7 +406,7 @@ class Constrained:
         rhs = 0.5 * dt * jv
         op = self._operator(nl, coef)
         if self.unilateral:
-            x0 = 0.5 * self.lam[:nf]
+            x0 = self.lam[:nf].copy()
             svec = rhs + 0.5 * np.minimum(sigma, 0.0) + op.matvec(x0)
             x = x0.copy()
             it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
@@ -413,8 +417,8 @@ class Constrained:
         jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                self.m, self.rho0, x, self._tmp)
         self.v[:nf] -= dt * self._tmp / self.m[:nf, None]
-        self.f -= 2.0 * self._tmp / self.m[:nf, None]
-        self.lam[:nf] += 2.0 * x
+        self.f -= self._tmp / self.m[:nf, None]
+        self.lam[:nf] += x
         return it
 
     # ------------------------------------------------------------------ outputs
