@@ -10,14 +10,16 @@ References
 - Adami, S., Hu, X.Y. & Adams, N.A. (2012), A generalized wall boundary condition
   for smoothed particle hydrodynamics, J. Comput. Phys. 231, 7057-7075.
 """
-from numba import njit, prange
+import numpy as np
+from numba import get_num_threads, get_thread_id, njit, prange
 
 from .eos import tait_density
 from .kernels import norm, w_q
+from .neighbours import pair_vector
 
 
 @njit(cache=True, parallel=True)
-def extrapolate_walls(nf, kid, h, support, offsets, indices, rij, dist, v, rho, p, body, eos, vg):
+def extrapolate_walls(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg):
     """Wall rows nf .. N-1: ghost velocity ``vg`` and, if ``eos`` is given, p and rho.
 
     Parameters
@@ -28,15 +30,19 @@ def extrapolate_walls(nf, kid, h, support, offsets, indices, rij, dist, v, rho, 
     n, dim = v.shape
     c = norm(kid, dim, h)
     rmax = support * h
+    scratch = np.empty((get_num_threads(), dim))
     for w in prange(nf, n):
+        rwf = scratch[get_thread_id()]
         sw = 0.0
         sp = 0.0
         for d in range(dim):
             vg[w, d] = 0.0
         for q in range(offsets[w], offsets[w + 1]):
             b = indices[q]
-            r = dist[q]
-            if b >= nf or r >= rmax:
+            if b >= nf:
+                continue
+            r = pair_vector(x, w, b, length, periodic, rwf)
+            if r >= rmax:
                 continue
             W = c * w_q(kid, r / h, dim)
             sw += W
@@ -44,7 +50,7 @@ def extrapolate_walls(nf, kid, h, support, offsets, indices, rij, dist, v, rho, 
                 gr = 0.0
                 if body is not None:
                     for d in range(dim):
-                        gr += body[d] * rij[q, d]          # g . r_wf, r_wf = r_w - r_f
+                        gr += body[d] * rwf[d]             # g . r_wf, r_wf = r_w - r_f
                 sp += (p[b] + rho[b] * gr) * W             # Adami et al. 2012, Eq. 27
             for d in range(dim):
                 vg[w, d] += v[b, d] * W

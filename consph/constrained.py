@@ -70,8 +70,8 @@ from .diagnostics import check_state
 from .errors import ParameterError, RunFailed, check_range
 from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
-from .rates import fluid_rates, viscous_eigenvalue
-from .scene import FreeSurface, Viscosity, Walls
+from .rates import declared_terms, fluid_rates, viscous_eigenvalue
+from .scene import FreeSurface, Walls
 from .solvers import Operator, cg, mprgp, osqp_solve
 
 VELOCITY_MODES = ("rattle", "seed")
@@ -191,7 +191,7 @@ class Constrained:
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nf)
         self.rates(self.f)
-        self.visc_eig = self._viscous_eigenvalue()
+        self.visc_eig = viscous_eigenvalue(self)
         self._check_forced_dt()
         self.last = {}
         self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
@@ -200,38 +200,20 @@ class Constrained:
     # ------------------------------------------------------------------ setup
     def _terms(self, scene):
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
-        visc = scene.term(Viscosity)
-        self.nu = visc.nu if visc else 0.0
-        mu = np.array([self.rho0 * visc.nu]) if visc and visc.nu > 0 else None
-        self._visc = mu if visc and visc.form == "monaghan" else None
-        self._morris = mu if visc and visc.form == "morris" else None
-        self._body = scene.body_acceleration()
+        self._visc, self._morris, self._body, self.nu = declared_terms(scene, self.rho0)
         self._walls = scene.has(Walls)
 
     def rates(self, f):
         """RATES at the current state with the constraint force of the current lam, into f."""
         s = self.scene
+        b = s.box
         nl = self.neighbours.update(self.x)
         if self._walls:
-            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
-                              nl.dist, self.v, self.rho, self.p, None, None, self.vg)
-        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
-                    self.v, self.vg, self.rho, self.p, self.m, None, self._visc, self._morris, None,
+            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,
+                              b.length, b.periodic, self.v, self.rho, self.p, None, None, self.vg)
+        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x, b.length,
+                    b.periodic, self.v, self.vg, self.rho, self.p, self.m, None, self._visc, self._morris, None,
                     self._body, None, self.lam, f, self._drho)
-
-    def _viscous_eigenvalue(self):
-        if self._visc is None and self._morris is None:
-            return 0.0
-        s, nl = self.scene, self.neighbours.nl
-
-        def ghost(u):
-            vg = np.zeros_like(u)
-            if self._walls:
-                extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
-                                  nl.dist, u, self.rho.copy(), self.p.copy(), None, None, vg)
-            return vg
-        return viscous_eigenvalue(self.nf, s.kernel.kid, s.h, s.kernel.support, nl, ghost, self.m, self.rho,
-                                  self._visc, self._morris, s.dim)
 
     # ------------------------------------------------------------------ time step
     def dt_limits(self):
@@ -429,8 +411,9 @@ class Constrained:
         if self._walls:
             nl = self.neighbours.update(self.x)
             eos = np.array([self.rho0, 1.0, 7.0])     # only to satisfy the signature: rho is a scratch copy
-            extrapolate_walls(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
-                              self.v, self.rho.copy(), self.p, self._body, eos, self.vg.copy())
+            extrapolate_walls(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,
+                              s.box.length, s.box.periodic, self.v, self.rho.copy(), self.p, self._body, eos,
+                              self.vg.copy())
         return self.p
 
     def resolved(self):

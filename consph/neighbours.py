@@ -33,18 +33,41 @@ from numba import njit, prange
 from .errors import ParameterError, check_range
 
 
-@dataclass
 class NeighbourList:
-    """CSR neighbour lists: see the module docstring for shapes."""
-    offsets: np.ndarray
-    indices: np.ndarray
-    rij: np.ndarray
-    dist: np.ndarray
-    cutoff: float
+    """CSR neighbour lists: see the module docstring for shapes.
+
+    ``rij`` and ``dist`` are refreshed lazily: :class:`VerletList` marks them stale
+    with the positions they must follow, and the first access recomputes them.  A
+    loop that computes pair vectors from positions itself (:func:`pair_vector`, as
+    RATES does) never pays for the refresh.
+    """
+
+    def __init__(self, offsets, indices, rij, dist, cutoff):
+        self.offsets, self.indices, self._rij, self._dist, self.cutoff = offsets, indices, rij, dist, cutoff
+        self._stale = None
 
     @property
     def nnz(self):
         return self.indices.size
+
+    def mark_stale(self, x, box):
+        self._stale = (x, box)
+
+    def _fresh(self):
+        if self._stale is not None:
+            x, box = self._stale
+            self._stale = None
+            _refresh(x, box.length, box.periodic, self.offsets, self.indices, self._rij, self._dist)
+
+    @property
+    def rij(self):
+        self._fresh()
+        return self._rij
+
+    @property
+    def dist(self):
+        self._fresh()
+        return self._dist
 
 
 @dataclass(frozen=True)
@@ -154,6 +177,17 @@ def _gather(x, order, xs):
             xs[s, a] = x[order[s], a]
 
 
+@njit(cache=True, inline="always")
+def pair_vector(x, a, b, length, periodic, out):
+    """out = x_a - x_b (minimum image); returns |out|.  The same bits as ``rij`` of the lists."""
+    r2 = 0.0
+    for d in range(x.shape[1]):
+        e = _image(x[a, d] - x[b, d], length, periodic, d)
+        out[d] = e
+        r2 += e * e
+    return np.sqrt(r2)
+
+
 @njit(cache=True, parallel=True)
 def _count(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, counts):
     n, dim = x.shape
@@ -255,7 +289,8 @@ def build(x, box, cutoff, cell_size=None):
 
 def refresh(nl, x, box):
     """Recompute ``nl.rij`` and ``nl.dist`` in place for new positions ``x``."""
-    _refresh(x, box.length, box.periodic, nl.offsets, nl.indices, nl.rij, nl.dist)
+    nl._stale = None
+    _refresh(x, box.length, box.periodic, nl.offsets, nl.indices, nl._rij, nl._dist)
     return nl
 
 
@@ -300,5 +335,5 @@ class VerletList:
             self._x0 = x.copy()
             self.n_builds += 1
         else:
-            refresh(self.nl, x, self.box)
+            self.nl.mark_stale(x, self.box)
         return self.nl

@@ -25,8 +25,8 @@ from .eos import Tait, density_from_pressure, pressure_from_density
 from .errors import ParameterError, check_range
 from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
-from .rates import fluid_rates, viscous_eigenvalue
-from .scene import ArtificialViscosity, DensityDiffusion, Shifting, Viscosity, Walls
+from .rates import declared_terms, fluid_rates, viscous_eigenvalue
+from .scene import ArtificialViscosity, DensityDiffusion, Shifting, Walls
 from .shifting import shift
 
 
@@ -78,21 +78,16 @@ class WCSPH:
         self.drho = np.zeros(self.nf)             # (drho/dt)^n
         self._f_new, self._drho_new = np.zeros_like(self.f), np.zeros_like(self.drho)
         self.rates(self.f, self.drho)
-        self.visc_eig = self._viscous_eigenvalue()
+        self.visc_eig = viscous_eigenvalue(self)
         self._check_forced_dt()
 
     def _terms(self, scene):
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
-        visc = scene.term(Viscosity)
         av = scene.term(ArtificialViscosity)
         dd = scene.term(DensityDiffusion)
-        self.nu = visc.nu if visc else 0.0
-        mu = np.array([scene.rho0 * visc.nu]) if visc and visc.nu > 0 else None
-        self._visc = mu if visc and visc.form == "monaghan" else None
-        self._morris = mu if visc and visc.form == "morris" else None
+        self._visc, self._morris, self._body, self.nu = declared_terms(scene, scene.rho0)
         self._av = np.array([av.alpha, self.params.c0]) if av and av.alpha > 0 else None
         self._dd = np.array([dd.delta, self.params.c0]) if dd and dd.delta > 0 else None
-        self._body = scene.body_acceleration()
         self._walls = scene.has(Walls)
         self._pressure = np.zeros(1)
         self._shifting = scene.term(Shifting)
@@ -102,26 +97,13 @@ class WCSPH:
         s = self.scene
         nl = self.neighbours.update(self.x)
         pressure_from_density(self.rho, self.nf, self.eos, self.p)
+        b = s.box
         if self._walls:
-            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
-                              nl.dist, self.v, self.rho, self.p, self._body, self.eos, self.vg)
-        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist,
-                    self.v, self.vg, self.rho, self.p, self.m, self._pressure, self._visc, self._morris, self._av,
+            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,
+                              b.length, b.periodic, self.v, self.rho, self.p, self._body, self.eos, self.vg)
+        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x, b.length,
+                    b.periodic, self.v, self.vg, self.rho, self.p, self.m, self._pressure, self._visc, self._morris, self._av,
                     self._body, self._dd, None, f, drho)
-
-    def _viscous_eigenvalue(self):
-        if self._visc is None and self._morris is None:
-            return 0.0
-        s, nl = self.scene, self.neighbours.nl
-
-        def ghost(u):
-            vg = np.zeros_like(u)
-            if self._walls:
-                extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij,
-                                  nl.dist, u, self.rho.copy(), self.p.copy(), None, None, vg)
-            return vg
-        return viscous_eigenvalue(self.nf, s.kernel.kid, s.h, s.kernel.support, nl, ghost, self.m, self.rho,
-                                  self._visc, self._morris, s.dim)
 
     def dt_limits(self):
         """The stability limits (s) at the current state."""

@@ -92,14 +92,15 @@ def test_viscous_operator_is_nu_laplacian(dim, form):
     x = lattice([-r - 0.5] * dim, [r + 0.5] * dim, 1.0)
     c = int(np.argmin((x ** 2).sum(1)))
     x = x[np.r_[c, np.delete(np.arange(len(x)), c)]]
-    nl = build(x, Box.make([-r - 1.0] * dim, [r + 1.0] * dim, [False] * dim), k.support * h)
+    box = Box.make([-r - 1.0] * dim, [r + 1.0] * dim, [False] * dim)
+    nl = build(x, box, k.support * h)
     v = np.zeros_like(x)
     v[:, 0] = x[:, 1] ** 2            # d2 v_x / dy2 = 2
     n = len(x)
     acc, drho = np.zeros((1, dim)), np.zeros(1)
     mu = np.array([1.0])              # with m = rho = 1: nu = 1
     monaghan, morris = (mu, None) if form == "monaghan" else (None, mu)
-    fluid_rates(1, k.kid, h, k.support, nl.offsets, nl.indices, nl.rij, nl.dist, v, v, np.ones(n),
+    fluid_rates(1, k.kid, h, k.support, nl.offsets, nl.indices, x, box.length, box.periodic, v, v, np.ones(n),
                 np.zeros(n), np.ones(n), None, monaghan, morris, None, None, None, None, acc, drho)
     assert abs(acc[0, 0] / 2.0 - 1.0) < 0.05
     assert np.all(np.abs(acc[0, 1:]) < 1e-12)
