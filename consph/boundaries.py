@@ -11,7 +11,7 @@ References
   for smoothed particle hydrodynamics, J. Comput. Phys. 231, 7057-7075.
 """
 import numpy as np
-from numba import get_num_threads, get_thread_id, njit, prange
+from numba import njit, prange
 
 from .eos import tait_density
 from .kernels import norm, w_q
@@ -30,9 +30,9 @@ def extrapolate_walls(nf, kid, h, support, offsets, indices, x, length, periodic
     n, dim = v.shape
     c = norm(kid, dim, h)
     rmax = support * h
-    scratch = np.empty((get_num_threads(), dim))
+    scratch = np.empty((n - nf, dim))
     for w in prange(nf, n):
-        rwf = scratch[get_thread_id()]
+        rwf = scratch[w - nf]
         sw = 0.0
         sp = 0.0
         for d in range(dim):

@@ -11,7 +11,7 @@ a wall neighbour b the viscous term uses the no-slip ghost velocity ``vg[b]``
 (Adami, Hu & Adams 2012, Eq. 23), all other terms the prescribed wall velocity.
 """
 import numpy as np
-from numba import get_num_threads, get_thread_id, njit, prange
+from numba import njit, prange
 
 from .kernels import dw_q, norm
 from .neighbours import pair_vector
@@ -45,9 +45,9 @@ def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, v
     dim = v.shape[1]
     c = norm(kid, dim, h) / h
     rmax = support * h
-    scratch = np.empty((get_num_threads(), dim))
+    scratch = np.empty((nf, dim))                  # row a's pair vector (gather: no sharing)
     for a in prange(nf):
-        rab = scratch[get_thread_id()]
+        rab = scratch[a]
         for d in range(dim):
             acc[a, d] = 0.0 if body is None else body[d]
         drho_a = 0.0
