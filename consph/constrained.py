@@ -192,7 +192,7 @@ class Constrained:
         self._dlam_prev = np.zeros(nf)
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(self)
-        self._check_forced_dt()
+        timestep.check_forced(self.params.dt, self.dt_limits())
         self.last = {}
         self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
         self._log = None
@@ -225,17 +225,7 @@ class Constrained:
 
     def stable_dt(self):
         """Forced dt if given, else the smallest limit."""
-        if self.params.dt is not None:
-            return self.params.dt
-        return min(self.dt_limits().values())
-
-    def _check_forced_dt(self):
-        if self.params.dt is None:
-            return
-        lim = self.dt_limits()
-        name = min(lim, key=lim.get)
-        if self.params.dt > lim[name]:
-            raise ParameterError("dt", self.params.dt, f"<= the {name} stability limit {lim[name]:.4g} s")
+        return timestep.forced_or_stable(self.params.dt, self.dt_limits())
 
     # ------------------------------------------------------------------ the step
     def step(self, dt):

@@ -46,3 +46,18 @@ def stable_dt(**kw):
     lim = limits(**kw)
     name = min(lim, key=lim.get)
     return lim[name], name
+
+
+def forced_or_stable(forced, lim):
+    """The forced dt if given, else the smallest of the limits ``lim`` (name -> s)."""
+    return forced if forced is not None else min(lim.values())
+
+
+def check_forced(forced, lim):
+    """ParameterError if a forced dt exceeds the smallest stability limit."""
+    if forced is None:
+        return
+    from .errors import ParameterError
+    name = min(lim, key=lim.get)
+    if forced > lim[name]:
+        raise ParameterError("dt", forced, f"<= the {name} stability limit {lim[name]:.4g} s")

@@ -22,7 +22,7 @@ from . import timestep
 from .boundaries import extrapolate_walls
 from .diagnostics import check_state
 from .eos import Tait, density_from_pressure, pressure_from_density
-from .errors import ParameterError, check_range
+from .errors import check_range
 from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
 from .rates import declared_terms, fluid_rates, viscous_eigenvalue
@@ -79,7 +79,7 @@ class WCSPH:
         self._f_new, self._drho_new = np.zeros_like(self.f), np.zeros_like(self.drho)
         self.rates(self.f, self.drho)
         self.visc_eig = viscous_eigenvalue(self)
-        self._check_forced_dt()
+        timestep.check_forced(self.params.dt, self.dt_limits())
 
     def _terms(self, scene):
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
@@ -114,17 +114,7 @@ class WCSPH:
 
     def stable_dt(self):
         """Forced dt if given, else the smallest limit."""
-        if self.params.dt is not None:
-            return self.params.dt
-        return min(self.dt_limits().values())
-
-    def _check_forced_dt(self):
-        if self.params.dt is None:
-            return
-        lim = self.dt_limits()
-        name = min(lim, key=lim.get)
-        if self.params.dt > lim[name]:
-            raise ParameterError("dt", self.params.dt, f"<= the {name} stability limit {lim[name]:.4g} s")
+        return timestep.forced_or_stable(self.params.dt, self.dt_limits())
 
     def step(self, dt):
         """Advance by ``dt`` (s)."""
