@@ -171,15 +171,17 @@ class Constrained:
         self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
         nl = self.neighbours.update(self.x)
         self.rho0 = reference_density(scene, nl, self.m)
-        self.rho = np.full(pa.n, self.rho0)
-        density(nf, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nf])
-        self.lam = np.zeros(pa.n + 1)
-        self.lam[-1] = self.rho0
-        self.lam[:nf] = pa.p[:nf] * self.m[:nf] / self.rho0    # an initial pressure field: lam = p V0
         has_fs = scene.has(FreeSurface)
         if params.unilateral and not has_fs:
             raise ParameterError("unilateral", True, "only for scenes that declare FreeSurface()")
         self.unilateral = has_fs if params.unilateral is None else bool(params.unilateral)
+        # constraint rows: the fluid, and with unilateral constraints the walls too (see module docstring)
+        self.nc = nc = pa.n if self.unilateral else nf
+        self.rho = np.full(pa.n, self.rho0)
+        density(nc, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nc])
+        self.lam = np.zeros(pa.n + 1)
+        self.lam[-1] = self.rho0
+        self.lam[:nf] = pa.p[:nf] * self.m[:nf] / self.rho0    # an initial pressure field: lam = p V0
         self.project = bool(np.all(scene.box.periodic)) and pa.n == nf
         self._terms(scene)
         self.vg = self.v.copy()
@@ -187,9 +189,9 @@ class Constrained:
         self._f_new = np.zeros_like(self.f)
         self._drho = np.zeros(nf)
         self._dr = np.zeros((nf, scene.dim))
-        self._dlam = np.zeros(nf)
+        self._dlam = np.zeros(nc)
         self._tmp = np.zeros((nf, scene.dim))
-        self._dlam_prev = np.zeros(nf)
+        self._dlam_prev = np.zeros(nc)
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(self)
         timestep.check_forced(self.params.dt, self.dt_limits())
@@ -262,18 +264,18 @@ class Constrained:
 
     def _operator(self, nl, coef):
         s = self.scene
-        return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project)
+        return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project, nc=self.nc)
 
     def _qp(self, op, svec, x, tol):
         """Bound-constrained QP min 1/2 x A x - s x, x >= 0, in place on x; returns iterations."""
         solver = self.params.qp_solver
         if solver == "auto":
-            solver = "osqp" if self.nf <= OSQP_MAX_N else "mprgp"
+            solver = "osqp" if self.nc <= OSQP_MAX_N else "mprgp"
         self.stats["qp_solver"] = solver
         if solver == "osqp":
             nl = self.neighbours.nl
             from .constraints import jacobian
-            J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim)
+            J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim, self.nc)
             sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol))
             x[:] = sol
             return int(info.iter)
@@ -283,20 +285,20 @@ class Constrained:
     def solve(self, dt):
         """Stage 4 (see the module docstring): position projection, then velocity projection."""
         t0 = time.perf_counter()
-        prm, nf = self.params, self.nf
+        prm, nf, nc = self.params, self.nf, self.nc
         res0, res, k, its = self._project_positions(dt)
         if prm.velocity == "rattle":
             # positions were projected without a velocity kick (post-stabilisation): RATTLE's kick
             # (1/dt) sum_j Omega_ij dlam_j lies in the range of M^-1 J^T, which the velocity projection
             # removes exactly, and a kinematic correction must not become pressure
-            vel_its = self._project_velocity(dt, self.rho[:nf] / self.rho0 - 1.0)
+            vel_its = self._project_velocity(dt, self.rho[:nc] / self.rho0 - 1.0)
         else:
             # the seed: v' = v^{n+1} + (2/dt) sum_j Omega_ij lam_j, and lam^{n+1} = lam^n + dlam
             _kick(nf, 2.0 / dt, self._dr, self.v)
             _kick(nf, 2.0 / (dt * dt), self._dr, self.f)
-            self.lam[:nf] += self._dlam
+            self.lam[:nc] += self._dlam
             vel_its = 0
-        active = int(np.count_nonzero(self.lam[:nf] > 0.0)) if self.unilateral else 0
+        active = int(np.count_nonzero(self.lam[:nc] > 0.0)) if self.unilateral else 0
         el = time.perf_counter() - t0
         self.last = dict(step=self.n_steps + 1, t=self.t + dt, dt=dt, residual_before=res0, residual_after=res,
                          gn_iters=k, cg_iters=its, vel_iters=vel_its, active=active, solve_s=el)
@@ -316,18 +318,18 @@ class Constrained:
         pressure).  Unilateral: the total lam^n + dlam >= 0 with sigma(r') <= 0.
         Returns (residual before, residual after, iterations, inner iterations).
         """
-        s, prm, nf = self.scene, self.params, self.nf
+        s, prm, nf, nc = self.scene, self.params, self.nf, self.nc
         b = s.box
         coef = 0.5 * dt * dt
-        lam = self.lam[:nf]
+        lam = self.lam[:nc]
         self._dr[:] = 0.0
         self._dlam[:] = 0.0
         res0, k, its = None, 0, 0
         tol_in = CG_FRACTION * prm.tol
         while True:
             nl = self.neighbours.update(self.x)
-            density(nf, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nf])
-            sigma = self.rho[:nf] / self.rho0 - 1.0
+            density(nc, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nc])
+            sigma = self.rho[:nc] / self.rho0 - 1.0
             res = self._residual(sigma, None if k == 0 else lam + self._dlam)
             res0 = res if res0 is None else res0
             if res <= prm.tol:
@@ -344,7 +346,7 @@ class Constrained:
                 its += self._qp(op, svec, mu, tol_in)
                 d = mu - tot
             else:
-                d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nf)
+                d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nc)
                 it, _ = cg(op, sigma, d, tol_in, prm.cg_max_iter)
                 its += it
             if k == 0:
@@ -369,36 +371,36 @@ class Constrained:
         (a surface particle may close its density deficit in one step, no faster) and
         complementarity.  f^n is updated to carry lam^{n+1} for the next predictor.
         """
-        s, prm, nf = self.scene, self.params, self.nf
+        s, prm, nf, nc = self.scene, self.params, self.nf, self.nc
         nl = self.neighbours.nl
         coef = 0.5 * dt * dt
-        jv = np.empty(nf)
-        j_u(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+        jv = np.empty(nc)
+        j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
             self.m, self.rho0, self.v, jv)
         rhs = 0.5 * dt * jv
         op = self._operator(nl, coef)
         if self.unilateral:
-            x0 = self.lam[:nf].copy()
+            x0 = self.lam[:nc].copy()
             svec = rhs + 0.5 * np.minimum(sigma, 0.0) + op.matvec(x0)
             x = x0.copy()
             it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
             x -= x0
         else:
-            x = np.zeros(nf)
+            x = np.zeros(nc)
             it, _ = cg(op, rhs, x, VEL_FRACTION * prm.tol, prm.cg_max_iter)
         jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                self.m, self.rho0, x, self._tmp)
         self.v[:nf] -= dt * self._tmp / self.m[:nf, None]
         self.f -= self._tmp / self.m[:nf, None]
-        self.lam[:nf] += x
+        self.lam[:nc] += x
         return it
 
     # ------------------------------------------------------------------ outputs
     def pressure(self):
-        """Pressure (Pa): p_j = lam_j rho0 / m_j on fluid; walls extrapolated (Adami et al. 2012, Eq. 27)."""
+        """Pressure (Pa): p_j = lam_j rho0 / m_j on constraint rows; other walls extrapolated (Adami et al. 2012, Eq. 27)."""
         nf, s = self.nf, self.scene
-        self.p[:nf] = self.lam[:nf] * self.rho0 / self.m[:nf]
-        if self._walls:
+        self.p[:self.nc] = self.lam[:self.nc] * self.rho0 / self.m[:self.nc]
+        if self._walls and self.nc == nf:
             nl = self.neighbours.update(self.x)
             eos = np.array([self.rho0, 1.0, 7.0])     # only to satisfy the signature: rho is a scratch copy
             extrapolate_walls(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,

@@ -110,10 +110,10 @@ def _self_grad(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g
 
 
 @njit(cache=True, parallel=True)
-def _jac_count(nf, h, support, offsets, indices, dist, dim, counts):
+def _jac_count(nc, nf, h, support, offsets, indices, dist, dim, counts):
     rmax = support * h
-    for j in prange(nf):
-        cnt = 1
+    for j in prange(nc):
+        cnt = 1 if j < nf else 0
         for q in range(offsets[j], offsets[j + 1]):
             if indices[q] < nf and dist[q] < rmax and dist[q] > 0.0:
                 cnt += 1
@@ -121,16 +121,17 @@ def _jac_count(nf, h, support, offsets, indices, dist, dim, counts):
 
 
 @njit(cache=True, parallel=True)
-def _jac_fill(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g, jptr, jcol, jval):
-    """Row j of J: grad_j sigma_j (from ``g``) then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid i."""
+def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g, jptr, jcol, jval):
+    """Row j of J: grad_j sigma_j (moving j, from ``g``) then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid i."""
     c = norm(kid, dim, h) / h
     rmax = support * h
-    for j in prange(nf):
+    for j in prange(nc):
         p = jptr[j]
-        for d in range(dim):
-            jcol[p] = j * dim + d
-            jval[p] = g[j, d]
-            p += 1
+        if j < nf:
+            for d in range(dim):
+                jcol[p] = j * dim + d
+                jval[p] = g[j, d]
+                p += 1
         for q in range(offsets[j], offsets[j + 1]):
             i = indices[q]
             r = dist[q]
@@ -144,20 +145,25 @@ def _jac_fill(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g,
                 p += 1
 
 
-def jacobian(nf, kernel, h, nl, m, rho0, dim):
-    """J = d sigma / d r as a scipy.sparse.csr_matrix (nf, nf * dim), units 1/m."""
-    counts = np.empty(nf, dtype=np.int64)
-    _jac_count(nf, h, kernel.support, nl.offsets, nl.indices, nl.dist, dim, counts)
-    jptr = np.zeros(nf + 1, dtype=np.int64)
+def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
+    """J = d sigma / d r as a scipy.sparse.csr_matrix (nc, nf * dim), units 1/m.
+
+    Rows: the constraints (nc, default nf: fluid; N when walls carry constraints);
+    columns: the moving (fluid) coordinates.
+    """
+    nc = nf if nc is None else nc
+    counts = np.empty(nc, dtype=np.int64)
+    _jac_count(nc, nf, h, kernel.support, nl.offsets, nl.indices, nl.dist, dim, counts)
+    jptr = np.zeros(nc + 1, dtype=np.int64)
     np.cumsum(counts, out=jptr[1:])
     nnz = int(jptr[-1])
     jcol = np.empty(nnz, dtype=np.int64)
     jval = np.empty(nnz)
     g = np.empty((nf, dim))
     _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g)
-    _jac_fill(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g,
+    _jac_fill(nc, nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g,
               jptr, jcol, jval)
-    J = sp.csr_matrix((jval, jcol, jptr), shape=(nf, nf * dim))
+    J = sp.csr_matrix((jval, jcol, jptr), shape=(nc, nf * dim))
     J.sort_indices()
     return J
 
@@ -166,8 +172,9 @@ def jacobian(nf, kernel, h, nl, m, rho0, dim):
 def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, out):
     """out[i] = (J^T lam)_i = sum_j lam_j grad_i sigma_j, (nf, dim), gather over row i.
 
-    (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik with lam_k = 0 for
-    walls: the pair form of consph.pairs.constraint_force times -m_i.
+    (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik over the moving rows
+    i < nf; ``lam`` covers the constraint rows (fluid, then walls when they are
+    constraints; lam_k = 0 beyond): the pair form of consph.pairs.constraint_force times -m_i.
     """
     c = norm(kid, dim, h) / h
     rmax = support * h
@@ -181,7 +188,7 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
             k = indices[q]
             F = c * dw_q(kid, r / h, dim) / r
             s = lam[i] * m[k]
-            if k < nf:
+            if k < lam.size:                      # wall rows carry multipliers when they are constraints
                 s += lam[k] * m[i]
             s *= F / rho0
             for d in range(dim):
@@ -192,7 +199,8 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
 def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
     """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), (nf,).
 
-    ``u`` is (nf, dim) (walls held still: u_k = 0) or (N, dim) with the wall rows'
+    ``nf`` constraint rows (fluid, then walls when they are constraints).  ``u`` is
+    (n_fluid, dim) (walls held still: u_k = 0) or (N, dim) with the wall rows'
     velocities, so that J v = d sigma / dt includes moving walls.
     """
     c = norm(kid, dim, h) / h
@@ -207,8 +215,9 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
             F = c * dw_q(kid, r / h, dim) / r
             du = 0.0
             for d in range(dim):
+                uj = u[j, d] if j < u.shape[0] else 0.0
                 uk = u[k, d] if k < u.shape[0] else 0.0
-                du += rij[q, d] * (u[j, d] - uk)
+                du += rij[q, d] * (uj - uk)
             s += m[k] * F * du
         out[j] = s / rho0
 
@@ -217,19 +226,22 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
 def a_diagonal(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, g, out):
     """Diagonal of A = coef J M^-1 J^T: coef (|grad_j sigma_j|^2 / m_j + sum_i |grad_i sigma_j|^2 / m_i).
 
-    ``g`` (nf, dim) holds grad_j sigma_j (from :func:`self_gradient`).
+    ``nf`` constraint rows; ``g`` (n_fluid, dim) holds grad_j sigma_j of the moving rows
+    (from :func:`self_gradient`).
     """
     c = norm(kid, dim, h) / h
     rmax = support * h
+    nmove = g.shape[0]
     for j in prange(nf):
         s = 0.0
-        for d in range(dim):
-            s += g[j, d] * g[j, d]
-        s /= m[j]
+        if j < nmove:
+            for d in range(dim):
+                s += g[j, d] * g[j, d]
+            s /= m[j]
         for q in range(offsets[j], offsets[j + 1]):
             i = indices[q]
             r = dist[q]
-            if i >= nf or r >= rmax or r == 0.0:
+            if i >= nmove or r >= rmax or r == 0.0:
                 continue
             F = c * dw_q(kid, r / h, dim) / r
             gi = m[i] * F * r / rho0

@@ -58,7 +58,8 @@ class Operator:
 
     Parameters
     ----------
-    nf : int         fluid particles (= constraints)
+    nf : int         fluid particles (the moving rows)
+    nc : int or None constraint rows (default nf; N when walls carry constraints)
     kernel, h, dim   kernel, smoothing length (m), dimension
     nl               CSR neighbour lists (consph.neighbours)
     m : (N,)         masses (kg)
@@ -67,20 +68,22 @@ class Operator:
     project : bool   remove the mean (fully periodic scenes)
     """
 
-    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project):
+    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None):
+        self.nmove = nf
+        nf = nf if nc is None else nc
         self.nf, self.kid, self.h, self.support, self.dim = nf, kernel.kid, h, kernel.support, dim
         self.nl, self.m, self.rho0, self.coef = nl, m, rho0, coef
         self.project = project
-        g = self_gradient(nf, kernel, h, nl, m, rho0, dim)
+        g = self_gradient(self.nmove, kernel, h, nl, m, rho0, dim)
         d = np.empty(nf)
         a_diagonal(nf, self.kid, h, self.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, coef, g, d)
         self.eps = EPS_REL * float(np.mean(d))
         self.diag = d + self.eps
-        self._tmp = np.empty((nf, dim))
+        self._tmp = np.empty((self.nmove, dim))
 
     def args(self):
         nl = self.nl
-        return (self.nf, self.kid, self.h, self.support, self.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+        return (self.nf, self.nmove, self.kid, self.h, self.support, self.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                 self.m, self.rho0, self.coef, self.eps, self.project)
 
     def matvec(self, x):
@@ -90,7 +93,7 @@ class Operator:
 
     def explicit(self, J):
         """The sparse matrix coef J M^-1 J^T + eps I (CSC), for OSQP and dense oracles."""
-        minv = np.repeat(1.0 / self.m[:self.nf], self.dim)
+        minv = np.repeat(1.0 / self.m[:self.nmove], self.dim)
         A = self.coef * (J @ sp.diags(minv) @ J.T) + self.eps * sp.identity(self.nf)
         if self.project:
             raise NotImplementedError("explicit A is for unilateral (non-periodic) problems")
@@ -108,10 +111,10 @@ def _remove_mean(x):
 
 
 @njit(cache=True)
-def _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, out):
+def _matvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, out):
     """out = coef J M^-1 J^T x + eps x (mean removed if ``project``)."""
-    jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, x, tmp)
-    for i in range(nf):
+    jt_lam(nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, x, tmp)
+    for i in range(nmove):
         for d in range(dim):
             tmp[i, d] /= m[i]
     j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, tmp, out)
@@ -138,10 +141,10 @@ def _amax(a):
 
 
 @njit(cache=True)
-def _pcg(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project,
+def _pcg(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project,
          b, x, diag, tol, maxit):
     """Jacobi-PCG on A x = b in place on ``x``; returns (iterations, max |b - A x|)."""
-    tmp = np.empty((nf, dim))
+    tmp = np.empty((nmove, dim))
     r = np.empty(nf)
     z = np.empty(nf)
     p = np.empty(nf)
@@ -149,7 +152,7 @@ def _pcg(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, e
     if project:
         _remove_mean(b)
         _remove_mean(x)
-    _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, Ap)
+    _matvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, x, tmp, Ap)
     for j in range(nf):
         r[j] = b[j] - Ap[j]
     res = _amax(r)
@@ -164,7 +167,7 @@ def _pcg(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, e
     rz = _dot(r, z)
     it = 0
     while it < maxit:
-        _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, p, tmp, Ap)
+        _matvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, project, p, tmp, Ap)
         pAp = _dot(p, Ap)
         if pAp <= 0.0:
             break
@@ -200,17 +203,17 @@ def cg(op, b, x, tol, maxit):
 # ---------------------------------------------------------------------------------------
 
 @njit(cache=True)
-def _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, out):
+def _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, out):
     """out = S A S y (S = D^{-1/2})."""
     for j in range(nf):
         sy[j] = S[j] * y[j]
-    _matvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, False, sy, tmp, out)
+    _matvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, False, sy, tmp, out)
     for j in range(nf):
         out[j] *= S[j]
 
 
 @njit(cache=True)
-def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
+def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
            s, x, diag, tol, maxit, gamma_p):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
@@ -227,7 +230,7 @@ def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef,
     phi = np.empty(nf)
     beta = np.empty(nf)
     sy = np.empty(nf)
-    tmp = np.empty((nf, dim))
+    tmp = np.empty((nmove, dim))
     for j in range(nf):
         S[j] = 1.0 / np.sqrt(diag[j])
         y[j] = max(x[j], 0.0) / S[j]
@@ -240,13 +243,13 @@ def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef,
         nrm = np.sqrt(_dot(p, p))
         for j in range(nf):
             p[j] /= nrm
-        _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
+        _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
         lmax = max(lmax, np.sqrt(_dot(Ap, Ap)))
         for j in range(nf):
             p[j] = Ap[j]
     abar = 1.0 / lmax       # in (0, 2/||A~||] while the estimate is at least half the norm
     nmv = 30
-    _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+    _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
     nmv += 1
     for j in range(nf):
         g[j] -= bt[j]
@@ -273,7 +276,7 @@ def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef,
         if res <= tol or nmv >= maxit:
             break
         if bb <= gamma_p * gamma_p * pt:
-            _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
+            _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, p, sy, tmp, Ap)
             nmv += 1
             pAp = _dot(p, Ap)
             if pAp <= 0.0:
@@ -301,7 +304,7 @@ def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef,
                     g[j] -= af * Ap[j]
                 for j in range(nf):
                     y[j] = max(y[j] - abar * (g[j] if y[j] > 0.0 else 0.0), 0.0)
-                _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+                _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
                 nmv += 1
                 for j in range(nf):
                     g[j] -= bt[j]
@@ -309,7 +312,7 @@ def _mprgp(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef,
                     p[j] = g[j] if y[j] > 0.0 else 0.0
         else:
             # proportioning step along the chopped gradient
-            _smatvec(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, beta, sy, tmp, Ap)
+            _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, beta, sy, tmp, Ap)
             nmv += 1
             dAd = _dot(beta, Ap)
             if dAd <= 0.0:
