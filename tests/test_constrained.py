@@ -193,3 +193,36 @@ def test_periodic_channel_builds_no_qp(monkeypatch):
     for _ in range(3):
         sim.step(sim.stable_dt())
     assert not sim.unilateral and not calls and sim.last["residual_after"] <= p.tol
+
+
+def test_still_column_with_wall_constraints_stays_near_rest():
+    """A 20 x 20 column on Adami walls, hydrostatic start: walls carry unilateral constraints.
+
+    Measured (tol 1e-4, 60 steps, t = 0.31 s): kinetic energy <= 5e-6 of the column's
+    potential energy and row-averaged pressure within 8 % (6 % measured, next to the floor) of rho0 g H below 3h from the
+    surface.  Without wall multipliers the same column reached 4e-3 and 200 %.  (Issue 3's
+    goal, 1 % per particle, is not met: the multipliers carry a checkerboard component.)
+    """
+    n, H = 20, 1.0
+    dx = H / n
+    b = sc.SceneBuilder(dim=2, dx=dx, rho0=1000.0)
+    b.add_block([0, 0], [H, H])
+    b.add_wall_box([0, 0], [H, 1.5 * H], layers=3)
+    s = b.build(box=([-3 * dx, -3 * dx], [H + 3 * dx, 3 * H]), periodic=(False, False),
+                terms=[sc.Gravity((0, -9.81)), sc.Walls(), sc.FreeSurface()], h_factor=1.3,
+                kernel="cubic_spline", u_ref=np.sqrt(9.81 * H))
+    nf = s.particles.n_fluid
+    s.particles.p[:nf] = 1000 * 9.81 * (H - s.particles.x[:nf, 1])
+    sim = Constrained(s, ConstrainedParams(tol=1e-4))
+    assert sim.nc == s.particles.n                     # fluid and wall rows
+    for _ in range(60):
+        sim.step(sim.stable_dt())
+    ek = 0.5 * np.sum(sim.m[:nf] * np.sum(sim.v[:nf] ** 2, axis=1))
+    assert ek < 1e-5 * sim.m[:nf].sum() * 9.81 * H / 2
+    p, y = sim.pressure()[:nf], sim.x[:nf, 1]
+    deep = y < y.max() - 3 * s.h
+    rows = np.round(y / dx - 0.5).astype(int)
+    for r in np.unique(rows[deep]):
+        sel = deep & (rows == r)
+        assert abs(p[sel].mean() - 1000 * 9.81 * (H - y[sel].mean())) < 0.08 * 1000 * 9.81 * H
+    assert np.all(sim.lam[:sim.nc] >= 0.0)
