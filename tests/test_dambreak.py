@@ -66,3 +66,15 @@ def test_impact_probe_columns_follow_set_probes(tmp_path):
     rows = list(csv.DictReader(open(os.path.join(str(tmp_path), "timeseries.csv"))))
     assert [k for k in rows[0] if k.startswith("p_")] == ["p_0.05", "p_0.2"]
     assert list(m["params"]["probes"]) == [0.05, 0.2]
+
+
+def test_constrained_dam_break_stays_inside_tank(tmp_path):
+    """The constrained scheme at coarse resolution: no fluid particle crosses a wall or the floor."""
+    out = str(tmp_path)
+    m = run_case("dam-break", scheme="constrained", resolution=10, t_end=CASES["dam-break"].t_of_T(3.0), out=out)
+    d = np.load(os.path.join(out, "final.npz"))
+    x = d["x"][d["kind"] == 0]
+    assert x[:, 0].min() > 0.0 and x[:, 0].max() < 4 * 0.146 and x[:, 1].min() > 0.0
+    assert m["constraint_solver"]["max_residual"] <= 1e-4 and m["n_steps"] > 10
+    steps = list(csv.DictReader(open(os.path.join(out, "steps.csv"))))
+    assert len(steps) == m["n_steps"] and all(float(r["residual_after"]) <= 1e-4 for r in steps)
