@@ -192,6 +192,7 @@ class Constrained:
         self._dlam = np.zeros(nc)
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nc)
+        self._mprgp_cache = {}
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(self)
         timestep.check_forced(self.params.dt, self.dt_limits())
@@ -279,7 +280,7 @@ class Constrained:
             sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol))
             x[:] = sol
             return int(info.iter)
-        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter)
+        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter, cache=self._mprgp_cache)
         return it
 
     def solve(self, dt):

@@ -214,12 +214,14 @@ def _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rh
 
 @njit(cache=True)
 def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
-           s, x, diag, tol, maxit, gamma_p):
+           s, x, diag, tol, maxit, gamma_p, lmax_hint):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
     Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
     gradient of the unscaled problem satisfies max |g^P| <= tol.  Returns
-    (matrix-vector products, max |g^P|).
+    (matrix-vector products, max |g^P|, the estimate of ||A~||).  ``lmax_hint`` > 0 (an
+    earlier estimate for a nearby configuration) shortens the power iteration from 30 to 5
+    steps; the larger of the two estimates is used.
     """
     S = np.empty(nf)
     y = np.empty(nf)
@@ -238,8 +240,9 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
     # ||A~|| by power iteration from a fixed start (diag A~ = 1, so ||A~|| >= 1)
     for j in range(nf):
         p[j] = 1.0 + 0.5 * np.sin(1.0 + 7.3 * j)
-    lmax = 1.0
-    for _ in range(30):
+    lmax = max(1.0, lmax_hint)
+    npow = 5 if lmax_hint > 0.0 else 30
+    for _ in range(npow):
         nrm = np.sqrt(_dot(p, p))
         for j in range(nf):
             p[j] /= nrm
@@ -248,7 +251,7 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
         for j in range(nf):
             p[j] = Ap[j]
     abar = 1.0 / lmax       # in (0, 2/||A~||] while the estimate is at least half the norm
-    nmv = 30
+    nmv = npow
     _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
     nmv += 1
     for j in range(nf):
@@ -325,14 +328,22 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
                 p[j] = g[j] if y[j] > 0.0 else 0.0
     for j in range(nf):
         x[j] = S[j] * y[j]
-    return nmv, res
+    return nmv, res, lmax
 
 
-def mprgp(op, s, x, tol, maxit, gamma=1.0):
-    """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|)."""
+def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None):
+    """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|).
+
+    ``cache``: a dict kept by the caller across solves; it carries the norm estimate of
+    the Jacobi-scaled operator (which does not depend on dt) from one solve to the next.
+    """
     if op.project:
         raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
-    nmv, res = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit), float(gamma))
+    hint = 0.0 if cache is None else cache.get("lmax", 0.0)
+    nmv, res, lmax = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
+                            float(gamma), float(hint))
+    if cache is not None:
+        cache["lmax"] = 0.99 * lmax        # decays: a shrinking norm is followed too
     return int(nmv), float(res)
 
 
