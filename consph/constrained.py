@@ -9,43 +9,56 @@ enforced by multipliers lam_j whose force on particle i is
 1. predictor   r^{n+1} = r^n + dt v^n + dt^2/2 f^n,  v^{n+1/2} = v^n + dt f^n
 2. RATES       f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n)   (constraint force with lam^n)
 3. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n)
-4. SOLVE       r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j,
-               v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j   (seed form),
-               then (velocity = "rattle") v'' = v' + (2/dt) sum_j Omega_ij mu_j with J v'' = 0.
+4. SOLVE       (a) positions: r' = r^{n+1} + sum_j Omega_ij dlam_j,
+                   Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j, until max |sigma(r')| <= tol;
+               (b) velocities ("projection", default): v'' = v' + (2/dt) sum_j Omega_ij dmu_j
+                   = v' - dt M^-1 J^T dmu with J v'' = 0, lam^{n+1} = lam^n + dmu;
+               (velocity = "seed": v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j, lam += dlam).
 
-**lam is accumulated: the solve's unknown is an increment.**  f^n, and hence the
-predictor and RATES, already carry the constraint force of lam^n, so the solve
-finds only the increment dlam over what f(lam^n) applied, and
-lam^{n+1} = lam^n + dlam.  A still water column in equilibrium has sigma = 0 after
-the predictor, so dlam = 0 and its pressure is not applied twice (a total-lam
-solve would add the hydrostatic impulse on top of the force already in f^n).
-After the solve f^n is updated to carry lam^{n+1}: f += (2/dt^2) (r' - r^{n+1}),
-which is exactly -(1/m_i) (J^T dlam)_i.
+**lam is a total carried by f; the solves find increments.**  f^n, and hence the
+predictor and RATES, already carry the constraint force of lam^n, so a still column
+in equilibrium has sigma = 0 after the predictor and J v = 0 after the corrector:
+both increments vanish and its pressure is not applied twice.  After (b) f^n is
+updated to carry lam^{n+1}.
 
-Linearising sigma(r') = sigma(r^{n+1}) + J (r' - r^{n+1}) = sigma - A dlam with
-A = (dt^2/2) J M^-1 J^T gives A dlam = sigma.  Gauss-Newton outer iterations
-re-evaluate sigma (and J) at the corrected positions and solve again until
-max |sigma| <= tol (``tol``); after ``max_iter`` iterations RunFailed is raised.
-With a free surface (scene.has(FreeSurface)) the constraints are unilateral: the
-total multiplier mu = lam + dlam satisfies mu >= 0, sigma' <= 0, mu_j sigma'_j = 0,
-a bound-constrained QP in mu with s = sigma + A lam (see :mod:`consph.solvers`).
+(a) Linearising sigma(r') = sigma(r^{n+1}) + J (r' - r^{n+1}) = sigma - A dlam with
+A = (dt^2/2) J M^-1 J^T gives A dlam = sigma; Gauss-Newton iterations re-evaluate
+sigma and J at the corrected positions until max |sigma| <= tol (``tol``), RunFailed
+after ``max_iter``.  The position increment dlam is a one-off correction: it changes
+neither v nor lam (post-stabilisation).  A kinematic density error, such as the
+lattice-sum modulation of a sheared lattice in Poiseuille flow, must not become
+pressure: with the seed's velocity kick on top of the projection that channel blew up
+(residual 1e-2, |v_y| = 40 v_max).
 
-Velocity correction.  The seed form kicks the velocity by (2/dt) dr, twice the
-position correction per unit time.  For a velocity field that compresses the
-fluid (J v > 0) the predictor makes sigma ~ dt J v, the solve returns
-dr with J dr = -dt J v, and the seed kick changes J v by -2 J v: the divergence is
-reversed (approach turns into separation), not removed (tests/test_constrained.py
-measures J v' / J v = -1.0).  ``velocity = "rattle"`` (default) adds the RATTLE
-velocity projection (Andersen 1983): A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu,
-so J v'' = 0 (measured J v'' / J v ~ 1e-5, the CG tolerance).  With a free surface
-the projection is unilateral with the gap: (dt/2) (J v'')_j <= -min(sigma_j, 0)/2.
+(b) The predictor and corrector applied lam^n for dt/2 each, so dmu replaces lam^n
+by lam^{n+1} over the whole step: v'' = v' - dt M^-1 J^T dmu, the seed's factor
+(2/dt) Omega.  Taking dt/2 instead (RATTLE's end-of-step half; Andersen 1983) makes a
+pressure error e come back as -e the next step, which never decays (measured on a
+still column: a constant residual of 6.7e-3 per step).
+
+Velocity correction of the seed alone.  The seed kicks the velocity by (2/dt) dr.
+For a field that compresses the fluid (J v > 0) the predictor makes sigma ~ dt J v,
+the position solve returns J dr = -dt J v, and the kick changes J v by -2 J v: the
+divergence is reversed (approach turns into separation), not removed
+(tests/test_constrained.py measures J v' / J v = -1.0; with the projection ~1e-6).
+
+Free surfaces (scene.has(FreeSurface)): the constraints are unilateral, sigma <= 0,
+lam >= 0, lam_j sigma_j = 0, a bound-constrained QP in the total multiplier (see
+:mod:`consph.solvers`), and the wall particles carry constraints too (their density,
+fluid and wall neighbours counted, may not exceed rho0), so their multipliers are the
+wall pressure.  Without wall multipliers a still column compacted (kinetic energy
+4e-3 of its potential energy, pressure errors of 200 %); with them 1e-5 and about 6 %
+row-averaged.  The velocity projection allows a surface particle to close its density
+deficit in one step: (J v'')_j <= -min(sigma_j, 0)/dt.
 
 Pressure.  Comparing the constraint force -(lam_a m_b / m_a + lam_b)/rho0 grad_a W_ab
 (consph.pairs.constraint_force) with the SPH pressure force
 -m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab at rho = rho0 gives
-p_j = lam_j rho0 / m_j (Pa); wall pressures are extrapolated from the fluid
-(Adami, Hu & Adams 2012, Eq. 27).  In fully periodic scenes lam (so p) is defined
-up to a constant (its mean is projected out).
+p_j = lam_j rho0 / m_j (Pa); wall pressures are the wall multipliers with a free
+surface, else extrapolated from the fluid (Adami, Hu & Adams 2012, Eq. 27).  In fully
+periodic scenes lam (so p) is defined up to a constant (its mean is projected out).
+On a lattice lam carries a checkerboard component, a null vector of J^T that exerts
+no force, so per-particle pressures are noisy.
 
 References
 ----------
