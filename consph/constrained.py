@@ -11,7 +11,7 @@ enforced by multipliers lam_j whose force on particle i is
 3. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n)
 4. SOLVE       (a) positions: r' = r^{n+1} + sum_j Omega_ij dlam_j,
                    Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j, until max |sigma(r')| <= tol;
-               (b) velocities ("projection", default): v'' = v' + (2/dt) sum_j Omega_ij dmu_j
+               (b) velocities (velocity = "rattle", default): v'' = v' + (2/dt) sum_j Omega_ij dmu_j
                    = v' - dt M^-1 J^T dmu with J v'' = 0, lam^{n+1} = lam^n + dmu;
                (velocity = "seed": v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j, lam += dlam).
 
