@@ -117,7 +117,7 @@ class ConstrainedParams:
     max_iter: int = 20
     cg_max_iter: int = 5000
     rho_err_bound: float = 0.1
-    skin: float = 0.1
+    skin: float = 0.3
     velocity: str = "rattle"
     unilateral: bool | None = None
     qp_solver: str = "auto"

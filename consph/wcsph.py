@@ -45,7 +45,7 @@ class WCSPHParams:
     cfl: float = 0.25
     dt: float | None = None
     rho_err_bound: float = 0.1
-    skin: float = 0.1
+    skin: float = 0.2
 
     def __post_init__(self):
         Tait(1.0, self.c0, self.gamma)

@@ -61,7 +61,7 @@ class Channel(Case):
         kernel = get_kernel(p.kernel)
         support = kernel.support * p.h_factor * dx
         layers = math.ceil(support / dx - 1e-9)
-        nx = max(n // 2, math.ceil(2.0 * support * 1.1 / dx + 1e-9))   # >= 2 x (support + 10 % skin)
+        nx = max(n // 2, math.ceil(2.0 * support * 1.3 / dx + 1e-9))   # >= 2 x (support + skin, up to 30 %)
         lx = nx * dx
         b = SceneBuilder(dim=2, dx=dx, rho0=RHO0)
         b.add_block([0.0, 0.0], [lx, L])
