@@ -392,6 +392,8 @@ class Constrained:
         j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
             self.m, self.rho0, self.v, jv)
         rhs = 0.5 * dt * jv
+        if not self.unilateral and np.abs(rhs).max() <= VEL_FRACTION * prm.tol:
+            return 0                                   # already divergence-free to tolerance
         op = self._operator(nl, coef)
         if self.unilateral:
             x0 = self.lam[:nc].copy()
