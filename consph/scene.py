@@ -20,7 +20,7 @@ import numpy as np
 from .errors import ParameterError, check_range
 from .kernels import Kernel, get_kernel
 from .neighbours import Box, build
-from .particles import FLUID, MOVING_WALL, WALL, Particles, lattice, polyline_layers
+from .particles import FLUID, WALL, Particles, lattice, polyline_layers
 
 
 VISCOSITY_FORMS = ("monaghan", "morris")
