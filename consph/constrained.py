@@ -110,6 +110,11 @@ class ConstrainedParams:
     unilateral : None (auto: True iff the scene has FreeSurface), True or False
     qp_solver : "auto", "osqp" or "mprgp" (unilateral solves)
     warm_start : warm-start the first CG solve of a step from the previous step's increment
+    surface_deficit : None (default): with a free surface every row is unilateral.  A number in
+        (0, 1]: a fluid row is unilateral only where sigma < -surface_deficit (a kernel deficit,
+        the surface) and an equality inside the fluid; wall rows stay unilateral.  Measured with
+        0.02 on the dam break (N = 40): the bottom layer breaks up after T ~ 2.3 and pressure
+        spikes grow (99th percentile 30 kPa against 4 kPa), so it is not the default.
     """
     cfl: float = 0.25
     dt: float | None = None
@@ -122,6 +127,7 @@ class ConstrainedParams:
     unilateral: bool | None = None
     qp_solver: str = "auto"
     warm_start: bool = True
+    surface_deficit: float | None = None
 
     def __post_init__(self):
         check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
@@ -135,6 +141,8 @@ class ConstrainedParams:
                 raise ParameterError(name, val, "an integer")
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         check_range("skin", self.skin, 0.0, 1.0)
+        if self.surface_deficit is not None:
+            check_range("surface_deficit", self.surface_deficit, 0.0, 1.0, lo_open=True)
         if self.velocity not in VELOCITY_MODES:
             raise ParameterError("velocity", self.velocity, "one of " + ", ".join(VELOCITY_MODES))
         if self.unilateral not in (None, True, False):
@@ -206,6 +214,7 @@ class Constrained:
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nc)
         self._mprgp_cache = {}
+        self._lo = np.zeros(nc)                 # lower bounds of the multipliers (unilateral: 0 or -inf)
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(self)
         timestep.check_forced(self.params.dt, self.dt_limits())
@@ -262,13 +271,15 @@ class Constrained:
                            self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
 
     def _residual(self, sigma, total=None):
-        """Constraint violation: max |sigma| (equality; mean removed in fully periodic scenes), or
-        max(max sigma^+, max over total_j > 0 of |sigma_j|) (unilateral; ``total`` is the position
-        multiplier lam^n + dlam, whose complementarity with sigma is checked)."""
+        """Constraint violation: max |sigma| on equality rows (mean removed in fully periodic
+        scenes); on unilateral rows max sigma^+ and, where the position multiplier ``total``
+        (lam^n + dlam) is active, |sigma_j| (complementarity)."""
         if self.unilateral:
-            r = max(0.0, float(sigma.max()))
+            uni = self._lo == 0.0
+            r = float(np.abs(sigma[~uni]).max()) if (~uni).any() else 0.0
+            r = max(r, float(sigma[uni].max()) if uni.any() else 0.0, 0.0)
             if total is not None and total.max() > 0.0:
-                act = total > ACTIVE_REL * total.max()      # below it: zero to the QP's precision
+                act = uni & (total > ACTIVE_REL * total.max())   # below it: zero to the QP's precision
                 if act.any():
                     r = max(r, float(np.abs(sigma[act]).max()))
             return r
@@ -290,10 +301,10 @@ class Constrained:
             nl = self.neighbours.nl
             from .constraints import jacobian
             J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim, self.nc)
-            sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol))
+            sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol), lo=self._lo)
             x[:] = sol
             return int(info.iter)
-        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter, cache=self._mprgp_cache)
+        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter, cache=self._mprgp_cache, lo=self._lo)
         return it
 
     def solve(self, dt):
@@ -344,6 +355,10 @@ class Constrained:
             nl = self.neighbours.update(self.x)
             density(nc, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nc])
             sigma = self.rho[:nc] / self.rho0 - 1.0
+            if k == 0 and self.unilateral and prm.surface_deficit is not None:
+                # surface rows (kernel deficit) and walls: unilateral; the fluid inside: equality
+                self._lo[:nf] = np.where(sigma[:nf] < -prm.surface_deficit, 0.0, -np.inf)
+                self._lo[nf:] = 0.0
             res = self._residual(sigma, None if k == 0 else lam + self._dlam)
             res0 = res if res0 is None else res0
             if res <= prm.tol:
@@ -397,7 +412,8 @@ class Constrained:
         op = self._operator(nl, coef)
         if self.unilateral:
             x0 = self.lam[:nc].copy()
-            svec = rhs + 0.5 * np.minimum(sigma, 0.0) + op.matvec(x0)
+            gap = np.where(self._lo == 0.0, np.minimum(sigma, 0.0), 0.0)   # equality rows: J v'' = 0
+            svec = rhs + 0.5 * gap + op.matvec(x0)
             x = x0.copy()
             it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
             x -= x0

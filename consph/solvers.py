@@ -214,12 +214,13 @@ def _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rh
 
 @njit(cache=True)
 def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
-           s, x, diag, tol, maxit, gamma_p, lmax_hint):
+           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
     Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
     gradient of the unscaled problem satisfies max |g^P| <= tol.  Returns
-    (matrix-vector products, max |g^P|, the estimate of ||A~||).  ``lmax_hint`` > 0 (an
+    (matrix-vector products, max |g^P|, the estimate of ||A~||).  ``lo``: lower bounds
+    (0 for a unilateral row, -inf for an equality row, which MPRGP then treats as free).  ``lmax_hint`` > 0 (an
     earlier estimate for a nearby configuration) shortens the power iteration from 30 to 5
     steps; the larger of the two estimates is used.
     """
@@ -233,9 +234,11 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
     beta = np.empty(nf)
     sy = np.empty(nf)
     tmp = np.empty((nmove, dim))
+    ly = np.empty(nf)
     for j in range(nf):
         S[j] = 1.0 / np.sqrt(diag[j])
-        y[j] = max(x[j], 0.0) / S[j]
+        ly[j] = lo[j] / S[j]
+        y[j] = max(x[j] / S[j], ly[j])
         bt[j] = S[j] * s[j]
     # ||A~|| by power iteration from a fixed start (diag A~ = 1, so ||A~|| >= 1)
     for j in range(nf):
@@ -258,7 +261,7 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
         g[j] -= bt[j]
     # p = phi(y)
     for j in range(nf):
-        p[j] = g[j] if y[j] > 0.0 else 0.0
+        p[j] = g[j] if y[j] > ly[j] else 0.0
     res = 0.0
     while True:
         # free gradient phi, chopped gradient beta, proportioning test, residual
@@ -266,10 +269,10 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
         pt = 0.0
         res = 0.0
         for j in range(nf):
-            if y[j] > 0.0:
+            if y[j] > ly[j]:
                 phi[j] = g[j]
                 beta[j] = 0.0
-                pt += min(y[j] / abar, phi[j]) * phi[j]
+                pt += min((y[j] - ly[j]) / abar, phi[j]) * phi[j]
                 res = max(res, abs(g[j]) / S[j])
             else:
                 phi[j] = 0.0
@@ -288,31 +291,31 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
             af = np.inf
             for j in range(nf):
                 if p[j] > 0.0:
-                    af = min(af, y[j] / p[j])
+                    af = min(af, (y[j] - ly[j]) / p[j])
             if acg <= af:
                 # conjugate gradient step
                 for j in range(nf):
-                    y[j] = max(y[j] - acg * p[j], 0.0)
+                    y[j] = max(y[j] - acg * p[j], ly[j])
                     g[j] -= acg * Ap[j]
                 num = 0.0
                 for j in range(nf):
-                    num += (g[j] if y[j] > 0.0 else 0.0) * Ap[j]
+                    num += (g[j] if y[j] > ly[j] else 0.0) * Ap[j]
                 gam = num / pAp
                 for j in range(nf):
-                    p[j] = (g[j] if y[j] > 0.0 else 0.0) - gam * p[j]
+                    p[j] = (g[j] if y[j] > ly[j] else 0.0) - gam * p[j]
             else:
                 # expansion step: feasible half step, then a projected gradient step
                 for j in range(nf):
-                    y[j] = max(y[j] - af * p[j], 0.0)
+                    y[j] = max(y[j] - af * p[j], ly[j])
                     g[j] -= af * Ap[j]
                 for j in range(nf):
-                    y[j] = max(y[j] - abar * (g[j] if y[j] > 0.0 else 0.0), 0.0)
+                    y[j] = max(y[j] - abar * (g[j] if y[j] > ly[j] else 0.0), ly[j])
                 _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
                 nmv += 1
                 for j in range(nf):
                     g[j] -= bt[j]
                 for j in range(nf):
-                    p[j] = g[j] if y[j] > 0.0 else 0.0
+                    p[j] = g[j] if y[j] > ly[j] else 0.0
         else:
             # proportioning step along the chopped gradient
             _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, beta, sy, tmp, Ap)
@@ -322,16 +325,16 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
                 break
             a = _dot(g, beta) / dAd
             for j in range(nf):
-                y[j] = max(y[j] - a * beta[j], 0.0)
+                y[j] = max(y[j] - a * beta[j], ly[j])
                 g[j] -= a * Ap[j]
             for j in range(nf):
-                p[j] = g[j] if y[j] > 0.0 else 0.0
+                p[j] = g[j] if y[j] > ly[j] else 0.0
     for j in range(nf):
         x[j] = S[j] * y[j]
     return nmv, res, lmax
 
 
-def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None):
+def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None):
     """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|).
 
     ``cache``: a dict kept by the caller across solves; it carries the norm estimate of
@@ -340,15 +343,16 @@ def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None):
     if op.project:
         raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
     hint = 0.0 if cache is None else cache.get("lmax", 0.0)
+    lo = np.zeros(op.nf) if lo is None else np.asarray(lo, np.float64)
     nmv, res, lmax = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
-                            float(gamma), float(hint))
+                            float(gamma), float(hint), lo)
     if cache is not None:
         cache["lmax"] = 0.99 * lmax        # decays: a shrinking norm is followed too
     return int(nmv), float(res)
 
 
-def osqp_solve(P, s, x0=None, eps=1e-10, max_iter=200000):
-    """Reference: OSQP on min 1/2 x^T P x - s^T x, x >= 0; returns x (polished) and the info.
+def osqp_solve(P, s, x0=None, eps=1e-10, max_iter=200000, lo=None):
+    """Reference: OSQP on min 1/2 x^T P x - s^T x, x >= lo (default 0); x (polished) and the info.
 
     P : sparse (n, n) symmetric positive definite (see :meth:`Operator.explicit`).
     """
@@ -360,16 +364,17 @@ def osqp_solve(P, s, x0=None, eps=1e-10, max_iter=200000):
     s = np.asarray(s, np.float64)
     prob = osqp.OSQP()
     polish = "polishing" if tuple(int(v) for v in osqp.__version__.split(".")[:1]) >= (1,) else "polish"
+    lo = np.zeros(n) if lo is None else np.asarray(lo, np.float64)
     prob.setup(sp.triu(c * P, format="csc"), -c * s, sp.identity(n, format="csc"),
-               np.zeros(n), np.full(n, np.inf), eps_abs=eps, eps_rel=eps, verbose=False,
+               lo, np.full(n, np.inf), eps_abs=eps, eps_rel=eps, verbose=False,
                max_iter=max_iter, eps_prim_inf=1e-14, eps_dual_inf=1e-14, **{polish: True})
     if x0 is not None:
-        prob.warm_start(x=np.maximum(x0, 0.0))
+        prob.warm_start(x=np.maximum(x0, lo))
     try:
         r = prob.solve(raise_error=False)
     except TypeError:                     # osqp < 1.0
         r = prob.solve()
-    return np.maximum(r.x, 0.0), r.info
+    return np.maximum(r.x, lo), r.info
 
 
 def kkt_residual(A_lam, s, lam):
