@@ -455,7 +455,7 @@ class Constrained:
         cols = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
                 "active", "solve_s")
         if self._log is None:
-            self._log = open(os.path.join(out_dir, "steps.csv"), "w")
+            self._log = open(os.path.join(out_dir, "steps.csv"), "w", buffering=1)   # line-buffered: a killed run keeps its rows
             self._log.write(",".join(cols) + "\n")
         self._log.write(",".join(repr(self.last[c]) for c in cols) + "\n")
 
