@@ -210,7 +210,7 @@ def _count(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, counts)
 
 
 @njit(cache=True, parallel=True)
-def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices, rij, dist):
+def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices):
     n, dim = x.shape
     for i in prange(n):
         p = offsets[i]
@@ -228,9 +228,6 @@ def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets,
                     r2 += d * d
                 if r2 <= cutoff2:
                     indices[p] = j
-                    for a in range(dim):
-                        rij[p, a] = _image(x[i, a] - xs[s, a], length, periodic, a)
-                    dist[p] = np.sqrt(r2)
                     p += 1
 
 
@@ -281,10 +278,10 @@ def build(x, box, cutoff, cell_size=None):
     np.cumsum(counts, out=offsets[1:])
     nnz = int(offsets[-1])
     indices = np.empty(nnz, dtype=np.int64)
-    rij = np.empty((nnz, x.shape[1]))
-    dist = np.empty(nnz)
-    _fill(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices, rij, dist)
-    return NeighbourList(offsets, indices, rij, dist, cutoff)
+    _fill(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices)
+    nl = NeighbourList(offsets, indices, np.empty((nnz, x.shape[1])), np.empty(nnz), cutoff)
+    nl.mark_stale(x.copy(), box)          # rij, dist computed on first access (RATES never needs them)
+    return nl
 
 
 def refresh(nl, x, box):
