@@ -225,7 +225,7 @@ class Constrained:
     # ------------------------------------------------------------------ setup
     def _terms(self, scene):
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
-        self._visc, self._morris, self._body, self.nu = declared_terms(scene, self.rho0)
+        self._visc, self._morris, self._body = declared_terms(scene, self.rho0)
         self._walls = scene.has(Walls)
 
     def rates(self, f):

@@ -61,13 +61,6 @@ def density(nf, kernel, h, nl, m, dim, out=None):
     return out
 
 
-@njit(cache=True, parallel=True)
-def sigma_from_density(rho, rho0, out):
-    """sigma_j = rho_j / rho0 - 1   (Ellero et al. 2007, Eq. 20)."""
-    for j in prange(rho.size):
-        out[j] = rho[j] / rho0 - 1.0
-
-
 def reference_density(scene, nl, m):
     """The constraint's rest density (kg/m^3): see the module docstring.
 

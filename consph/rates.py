@@ -89,7 +89,7 @@ def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, v
 
 
 def declared_terms(scene, rho0):
-    """Parameter arrays of a scene's viscosity and body force: (monaghan, morris, body, nu).
+    """Parameter arrays of a scene's viscosity and body force: (monaghan, morris, body).
 
     Each is an array or None (None: not declared, pruned from RATES); mu = rho0 nu.
     """
@@ -98,7 +98,7 @@ def declared_terms(scene, rho0):
     nu = visc.nu if visc else 0.0
     mu = np.array([rho0 * nu]) if nu > 0 else None
     return (mu if visc and visc.form == "monaghan" else None, mu if visc and visc.form == "morris" else None,
-            scene.body_acceleration(), nu)
+            scene.body_acceleration())
 
 
 def viscous_eigenvalue(sim, iters=60):

@@ -213,6 +213,16 @@ def _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rh
 
 
 @njit(cache=True)
+def _gradient(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, ly, bt,
+              sy, tmp, g, p):
+    """g = A~ y - b~ and p = its free part (zero where y sits on its bound ly)."""
+    _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+    for j in range(nf):
+        g[j] -= bt[j]
+        p[j] = g[j] if y[j] > ly[j] else 0.0
+
+
+@njit(cache=True)
 def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps,
            s, x, diag, tol, maxit, gamma_p, lmax_hint, lo):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
@@ -255,13 +265,9 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
             p[j] = Ap[j]
     abar = 1.0 / lmax       # in (0, 2/||A~||] while the estimate is at least half the norm
     nmv = npow
-    _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+    _gradient(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, ly, bt,
+              sy, tmp, g, p)
     nmv += 1
-    for j in range(nf):
-        g[j] -= bt[j]
-    # p = phi(y)
-    for j in range(nf):
-        p[j] = g[j] if y[j] > ly[j] else 0.0
     res = 0.0
     while True:
         # free gradient phi, chopped gradient beta, proportioning test, residual
@@ -310,12 +316,9 @@ def _mprgp(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
                     g[j] -= af * Ap[j]
                 for j in range(nf):
                     y[j] = max(y[j] - abar * (g[j] if y[j] > ly[j] else 0.0), ly[j])
-                _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y, sy, tmp, g)
+                _gradient(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, y,
+                          ly, bt, sy, tmp, g, p)
                 nmv += 1
-                for j in range(nf):
-                    g[j] -= bt[j]
-                for j in range(nf):
-                    p[j] = g[j] if y[j] > ly[j] else 0.0
         else:
             # proportioning step along the chopped gradient
             _smatvec(nf, nmove, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, eps, S, beta, sy, tmp, Ap)

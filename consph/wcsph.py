@@ -85,7 +85,7 @@ class WCSPH:
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
         av = scene.term(ArtificialViscosity)
         dd = scene.term(DensityDiffusion)
-        self._visc, self._morris, self._body, self.nu = declared_terms(scene, scene.rho0)
+        self._visc, self._morris, self._body = declared_terms(scene, scene.rho0)
         self._av = np.array([av.alpha, self.params.c0]) if av and av.alpha > 0 else None
         self._dd = np.array([dd.delta, self.params.c0]) if dd and dd.delta > 0 else None
         self._walls = scene.has(Walls)
