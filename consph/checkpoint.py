@@ -50,7 +50,7 @@ STATIC_CHECKED = ("m", "kind")
 NOT_SAVED = {
     "wcsph": ("m", "kind", "eos", "_f_new", "_drho_new", "_visc", "_morris", "_body", "_av", "_dd", "_pressure",
               "_dr", "_dv", "_drs", "_grad_rho"),
-    "constrained": ("m", "kind", "_f_new", "_drho", "_dr", "_dlam", "_tmp", "_visc", "_morris", "_body"),
+    "constrained": ("m", "kind", "_f_new", "_drho", "_dr", "_dlam", "_tmp", "_visc", "_morris", "_body", "_av"),
 }
 
 

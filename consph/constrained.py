@@ -60,7 +60,7 @@ from .neighbours import VerletList
 from .precond import AMGCache
 from .projection import Projections
 from .rates import declared_terms, ramp_body, fluid_rates, viscous_eigenvalue
-from .scene import FreeSurface, Shifting, Walls
+from .scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Shifting, Walls
 from .shifting import shift
 
 VELOCITY_MODES = ("rattle", "seed")
@@ -86,6 +86,10 @@ class ConstrainedParams:
         multiplier (see the module docstring), [0, 0.1]; default 1e-6 (= consph.solvers.EPS_REL)
     precond : "jacobi" (default, jitted) or "amg" (smoothed aggregation on the explicit A, optional
         extra ``amg``; consph.precond: measured not to pay, kept for the comparison)
+    av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
+        ArtificialViscosity(alpha); None: 10 u_ref.  The scheme has no sound speed: with
+        c = c0_factor u_ref (make_constrained) it carries the same numerical viscosity
+        nu = alpha c h / (2 (d + 2)) as WCSPH (Monaghan 2005, Sec. 4.2)
     surface_deficit : None (default): with a free surface every row is unilateral.  A number in
         (0, 1]: a fluid row is unilateral only where sigma < -surface_deficit (a kernel deficit,
         the surface) and an equality inside the fluid; wall rows stay unilateral.  Measured with
@@ -106,6 +110,7 @@ class ConstrainedParams:
     surface_deficit: float | None = None
     compliance: float = 1e-6
     precond: str = "jacobi"
+    av_speed: float | None = None
 
     def __post_init__(self):
         check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
@@ -126,6 +131,8 @@ class ConstrainedParams:
         if self.unilateral not in (None, True, False):
             raise ParameterError("unilateral", self.unilateral, "None, True or False")
         check_range("compliance", self.compliance, 0.0, 0.1)
+        if self.av_speed is not None:
+            check_range("av_speed", self.av_speed, 0.0, lo_open=True)
         if self.precond not in PRECONDITIONERS:
             raise ParameterError("precond", self.precond, "one of " + ", ".join(PRECONDITIONERS))
         if self.precond == "amg":
@@ -182,7 +189,7 @@ class Constrained(Projections):
         self._lo = np.zeros(nc)                 # lower bounds of the multipliers (unilateral: 0 or -inf)
         self._amg = AMGCache() if params.precond == "amg" else None
         self.rates(self.f)
-        self.visc_eig = viscous_eigenvalue(self)
+        self.visc_eig = viscous_eigenvalue(self, self._av)
         timestep.check_forced(self.params.dt, self.dt_limits())
         self.last = {}
         self.stats = dict(gn_iters=0, cg_iters=0, vel_iters=0, solve_s=0.0, max_residual=0.0, qp_solver=None)
@@ -192,6 +199,11 @@ class Constrained(Projections):
     def _terms(self, scene):
         """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
         self._visc, self._morris, self._body = declared_terms(scene, self.rho0)
+        # Monaghan (1992) artificial viscosity with the speed av_speed (no sound speed here);
+        # DensityDiffusion is not applied: the constrained density is a summation, not evolved
+        av = scene.term(ArtificialViscosity)
+        c = self.params.av_speed if self.params.av_speed is not None else 10.0 * scene.u_ref
+        self._av = np.array([av.alpha, c]) if av and av.alpha > 0 else None
         self._walls = scene.has(Walls)
         self._shifting = scene.term(Shifting)
 
@@ -216,7 +228,7 @@ class Constrained(Projections):
             extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,
                               b.length, b.periodic, self.v, self.rho, self.p, None, None, self.vg)
         fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x, b.length,
-                    b.periodic, self.v, self.vg, self.rho, self.p, self.m, None, self._visc, self._morris, None,
+                    b.periodic, self.v, self.vg, self.rho, self.p, self.m, None, self._visc, self._morris, self._av,
                     self._body, None, self.lam, f, self._drho)
 
     # ------------------------------------------------------------------ time step
@@ -278,7 +290,9 @@ class Constrained(Projections):
         return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
                 "kernel": self.scene.kernel.name, "skin": prm.skin, "tol": prm.tol, "max_iter": prm.max_iter,
                 "velocity": prm.velocity, "compliance": prm.compliance, "precond": prm.precond, "unilateral": self.unilateral, "periodic_projection": self.project,
-                "terms": [type(t).__name__ for t in self.scene.terms]}
+                "terms": [type(t).__name__ for t in self.scene.terms],
+                "av_speed": None if self._av is None else float(self._av[1]),
+                "terms_not_applied": ["DensityDiffusion"] if self.scene.has(DensityDiffusion) else []}
 
     def log_step(self, out_dir):
         """Append the last step's solver record to out_dir/steps.csv."""
@@ -306,7 +320,7 @@ class Constrained(Projections):
 
 def make_constrained(scene, p):
     """The constrained scheme from case parameters ``p`` (consph.cases.base.CaseParams)."""
-    kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound)
+    kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref)
     for name in ("max_iter", "velocity", "qp_solver", "precond", "compliance"):   # the last two once CaseParams has them
         if hasattr(p, name):
             kw[name] = getattr(p, name)

@@ -8,7 +8,7 @@ that exerts no force.  The field the fluid feels is the rest.  This module evalu
 it by a first-order moving-least-squares fit (Lancaster & Salkauskas 1981; in SPH,
 Dilts 1999, Eqs. 2-6): at particle a, minimise
 
-    sum_b W_ab (p_b - c0 - c . (r_b - r_a))^2        (b over the fluid neighbours and a)
+    sum_b W_ab (p_b - c0 - c . (r_b - r_a))^2        (b over a and its neighbours that sample p)
 
 and report c0.  The fit reproduces any linear field exactly (a hydrostatic pressure,
 also next to walls and the free surface, where a Shepard average is biased by the
@@ -17,6 +17,14 @@ gain on the checkerboard is |sum_b (-1)^b W_ab| / sum_b W_ab = 3e-4 for the cubi
 spline with h = 1.3 dx (and 0.09 on the row-alternating mode).  A neighbourhood too
 thin for a linear fit (moment matrix pivot below 1e-8 of its scale, e.g. a lone
 splash particle) falls back to the Shepard average.
+
+The samples (:func:`pressure_samples`) include the walls that carry pressure.  Next to
+a wall the null component is shared between the first wall layer and the first fluid
+rows: measured on the constrained hydrostatic tank (N = 20, hydrostatic start, alpha =
+0.1, t = 3 s), row means of the raw pressure -5.6 % (floor fluid row) against +13.6 %
+(first wall layer) of rho0 g H; the fit over fluid samples only read -6.0 % on the floor
+row and -2.2 / -6.8 % on the columns next to the side walls, with the active wall rows
++1.3 % and +0.6 / +0.6 % (interior rows within 0.8 %).
 
 It is a diagnostic of the output: the multipliers that move the fluid are untouched.
 
@@ -34,8 +42,8 @@ from .kernels import w_q
 
 
 @njit(cache=True)
-def _mls_linear(nf, kid, h, support, dim, offsets, indices, rij, dist, p, out):
-    """out[a] = c0 of the kernel-weighted linear fit of p over a's fluid neighbours, (nf,)."""
+def _mls_linear(nf, kid, h, support, dim, offsets, indices, rij, dist, p, sample, out):
+    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with sample[b], (nf,)."""
     nb = dim + 1
     M = np.empty((nb, nb))
     rhs = np.empty(nb)
@@ -53,7 +61,7 @@ def _mls_linear(nf, kid, h, support, dim, offsets, indices, rij, dist, p, out):
                 b, wr = a, 0.0
             else:
                 b, wr = indices[q], dist[q]
-            if b >= nf or wr >= rmax:
+            if not sample[b] or wr >= rmax:
                 continue
             W = w_q(kid, wr / h, dim)
             phi[0] = 1.0
@@ -96,6 +104,22 @@ def _mls_linear(nf, kid, h, support, dim, offsets, indices, rij, dist, p, out):
         out[a] = rhs[0]
 
 
+def pressure_samples(sim, n):
+    """(n,) bool: the particles whose pressure samples the field the fluid feels.
+
+    The fluid, and the walls: with wall constraints (``sim.nc > sim.nf``, a free surface)
+    the wall rows whose multiplier is active (lam > 0: the wall's reaction; inactive rows,
+    deeper in the wall or above the water, carry none), else every wall particle (its
+    pressure extrapolated from the fluid, Adami et al. 2012, Eq. 27).
+    """
+    nf, nc = sim.nf, getattr(sim, "nc", sim.nf)
+    sample = np.ones(n, dtype=np.bool_)
+    if nc > nf:
+        sample[nf:nc] = sim.lam[nf:nc] > 0.0
+        sample[nc:] = False
+    return sample
+
+
 def filtered_pressure(sim, p=None):
     """Linear-MLS fit of the fluid pressures of integrator ``sim`` (Pa), (n_fluid,).
 
@@ -106,5 +130,5 @@ def filtered_pressure(sim, p=None):
     nl = sim.neighbours.update(sim.x)
     out = np.empty(sim.nf)
     _mls_linear(sim.nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-                np.ascontiguousarray(p, dtype=np.float64), out)
+                np.ascontiguousarray(p, dtype=np.float64), pressure_samples(sim, len(p)), out)
     return out

@@ -196,14 +196,16 @@ def ramp_body(scene, body, t):
         body[:] = scene.body_acceleration(t)
 
 
-def viscous_eigenvalue(sim, iters=60):
+def viscous_eigenvalue(sim, artvisc=None, iters=60):
     """Largest |eigenvalue| (1/s) of the linear map v -> viscous dv/dt at frozen positions.
 
     ``sim`` is an integrator (its scene, x, rho, m, neighbour lists and ``_visc``,
     ``_morris``); walls are held at rest, with their no-slip ghost velocities.
+    ``artvisc`` (alpha, c) adds Monaghan's artificial viscosity (piecewise linear: it acts
+    on approaching pairs only; the iteration then estimates the largest growth factor).
     Power iteration from a fixed pseudo-random start (deterministic).  0 without viscosity.
     """
-    if sim._visc is None and sim._morris is None:
+    if sim._visc is None and sim._morris is None and artvisc is None:
         return 0.0
     from .boundaries import extrapolate_walls
     s, nl, nf = sim.scene, sim.neighbours.nl, sim.nf
@@ -221,7 +223,7 @@ def viscous_eigenvalue(sim, iters=60):
             extrapolate_walls(nf, k.kid, s.h, k.support, nl.offsets, nl.indices, sim.x, b.length, b.periodic,
                               u, rho, p, None, None, vg)
         fluid_rates(nf, k.kid, s.h, k.support, nl.offsets, nl.indices, sim.x, b.length, b.periodic, u, vg, rho, p,
-                    sim.m, None, sim._visc, sim._morris, None, None, None, None, acc, drho)
+                    sim.m, None, sim._visc, sim._morris, artvisc, None, None, None, acc, drho)
         lam = float(np.linalg.norm(acc))
         u[:nf] = acc
     return lam

@@ -13,7 +13,7 @@ from consph.constraints import density, j_u, jacobian, jt_lam
 from consph.errors import ParameterError, RunFailed
 from consph.neighbours import build
 from consph.particles import WALL, lattice
-from consph.pressure_filter import filtered_pressure
+from consph.pressure_filter import filtered_pressure, pressure_samples
 from consph.solvers import Operator, kkt_residual, mprgp, osqp_solve
 
 
@@ -226,9 +226,10 @@ def test_pressure_filter_reproduces_linear_fields_and_removes_the_checkerboard()
     s = _column(n=12)
     sim = Constrained(s, ConstrainedParams())
     nf, x = sim.nf, sim.x
-    p = np.zeros(s.particles.n)
-    p[:nf] = 3.0 + 2.0 * x[:nf, 0] - 5.0 * x[:nf, 1]
+    p = 3.0 + 2.0 * x[:, 0] - 5.0 * x[:, 1]          # walls too: the active wall rows are samples
     assert np.max(np.abs(filtered_pressure(sim, p) - p[:nf])) < 1e-9 * np.abs(p).max()
+    assert pressure_samples(sim, s.particles.n)[nf:].any()
+    p[nf:] = 0.0
     ij = np.round(x[:nf] / s.dx - 0.5).astype(int)
     p[:nf] = (-1.0) ** ij.sum(axis=1)
     inner = np.all((x[:nf] > 2 * s.h) & (x[:nf] < 1.0 - 2 * s.h), axis=1)
@@ -244,7 +245,8 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     column's potential energy; the MLS-filtered pressure (consph.pressure_filter, which
     removes the multipliers' checkerboard null mode) below 3h from the surface has a mean
     error of 0.7 - 0.9 % and row averages within 1.8 - 3.1 % of rho0 g H (the worst rows:
-    the floor row and the columns next to the side walls); the raw per-particle pressure
+    the floor row and the columns next to the side walls; with the active wall rows among
+    the filter's samples, mean 0.78 %, rows within 2.1 %, max 4.1 %); the raw per-particle pressure
     is within 5 - 80 %, the raw row averages within 4 - 6 %.  Without wall multipliers the
     same column reached 4e-3 and 200 %.  Issue 3's goal, 1 % per particle, is not met.
     """

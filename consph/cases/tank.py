@@ -28,6 +28,7 @@ fluid particles below y_s - 3h, y_s the measured surface height:
 - ``p_err_filtered_max_below3h``: max_a |p_f(y_a) - p_ref(y_a)| / (rho0 g H) with p_f the
   linear moving-least-squares fit of the pressure (consph.pressure_filter), which keeps
   linear fields and filters the multipliers' checkerboard null mode (it exerts no force);
+  ``p_err_filtered_rms_below3h`` and ``p_err_filtered_rowavg_max_below3h`` likewise;
 - ``Ek_over_Ep``: kinetic energy over the column's potential energy rho0 g H^2 L / 2;
 - ``surface_std_over_dx`` and ``surface_range_over_dx``: the surface heights (in each
   column of width dx, the highest fluid centre + dx/2) about their mean, and max - min;
@@ -44,10 +45,33 @@ reference rho0 g (H - y) uses the nominal rho0 = 1000 kg/m^3, the mass per parti
 Resolution 20 by default: to T = 50 one thread took 30-54 s (WCSPH) and 67-90 s
 (constrained, commit 17a8e4c) at N = 20, 463 s (WCSPH) at N = 40, under contention.
 
-Status (T = 50, N = 20; validation/hard_cases.py): row-averaged pressure error 2.6 %
-(WCSPH; 2.4 % at N = 40) and 3.6 % (constrained; per particle 98 %, the checkerboard of
-consph.constrained), E_kin / E_pot 4e-8 (WCSPH) and 2.6e-4 (constrained, the column keeps
-moving at up to 0.14 m/s), no wall penetration; the 1 % goal is not met.
+Status (T = 50, N = 20, ramp, one thread; ``consph run hydrostatic --scheme S``):
+
+==========================================  =======  ===========
+measure (relative to rho0 g H)              WCSPH    constrained
+==========================================  =======  ===========
+raw pressure, row-averaged max              0.74 %   6.3 %
+filtered (p_f), RMS                         0.52 %   0.79 %
+filtered, row-averaged max                  0.64 %   1.9 %
+filtered, per particle max                  1.9 %    13 %
+E_kin / E_pot                               1.7e-7   3.4e-7
+surface drop / dx                           0.12     0.42
+wall time (s, beside one other job)         27       36
+==========================================  =======  ===========
+
+The constrained row-averaged maxima are the floor row (raw: the first fluid row -6.9 %,
+the first wall layer +15 %, the null component they share; filtered 1.8 %; every other
+row within 0.3 %); no wall penetration.  The constrained scheme applies the declared
+artificial viscosity with c = c0_factor u_ref (consph.constrained.ConstrainedParams.av_speed),
+the same numerical viscosity as WCSPH.  Without it (before commit "constrained: apply the
+declared artificial viscosity") the still column never came to rest: from rest at
+hydrostatic pressure, E_kin / E_pot grew at ~20 /s, about sqrt(g / dx), to a plateau of
+2 - 5e-4 whatever the time step (cfl 0.25, 0.1, 0.05 alike), the tolerance, the
+compliance (1e-3) or the surface gap term, so not a time-integration instability but the
+lattice rearranging under gravity with nothing to dissipate the energy released (WCSPH
+with alpha = 0.02 does the same, TankParams); physical viscosity nu = 0.022 m^2/s (= the
+artificial one) gave 3e-7 too.  The 1 % goal is met by WCSPH and by the constrained
+filtered RMS, not by its row maxima.
 
 References
 ----------
@@ -81,8 +105,8 @@ class TankParams(CaseParams):
     ramp_T: gravity ramped in over T = t sqrt(g/H) in [0, ramp_T] (Gravity.ramp; the fluid starts
     at rest at p = 0); 0: the column starts in hydrostatic equilibrium under full g.  Default 5,
     measured at N = 20 to T = 50: WCSPH row-averaged pressure error 0.74 % and E_kin/E_pot 1.7e-7
-    with the ramp, 2.6 % and 3.9e-8 from the hydrostatic start; constrained 6.6 % / 2.4e-4
-    against 3.6 % / 2.6e-4.
+    with the ramp, 2.6 % and 3.9e-8 from the hydrostatic start; constrained (before it
+    applied alpha) 6.6 % / 2.4e-4 against 3.6 % / 2.6e-4.
 
     WCSPH defaults, measured at N = 20 to T = 50 (c0 = 10 sqrt(g H)):
     delta = 0 (no delta-SPH): the Molteni & Colagrossi (2009) term (consph.pairs) drives
@@ -177,30 +201,19 @@ class Tank(Case):
         """Gravity (m/s^2) at sim.t, its ramp factor included: the reference rho0 g(t) (H - y)."""
         return G * sim.scene.term(Gravity).factor(sim.t)
 
-    def pressure_errors(self, sim, ys):
+    def pressure_errors(self, sim, ys, p):
+        """(max, rms, row-averaged max) of |p - p_ref| / (rho0 g H) over the fluid below
+        y_s - 3h, for the fluid pressures ``p`` (n_fluid,)."""
         s, nf = sim.scene, sim.nf
         H = self.depth(sim)
-        scale = RHO0 * G * H
         y = sim.x[:nf, 1]
-        p = sim.pressure()[:nf]
         below = y < ys - 3.0 * s.h
-        err = (p - analytic.hydrostatic_pressure(y, H, self.g_now(sim), RHO0))[below] / scale
+        err = (p - analytic.hydrostatic_pressure(y, H, self.g_now(sim), RHO0))[below] / (RHO0 * G * H)
         rows = np.floor(y[below] / s.dx).astype(np.int64)
         cnt = np.bincount(rows)
         ok = cnt > 0
         row_err = np.bincount(rows, weights=err)[ok] / cnt[ok]
         return float(np.max(np.abs(err))), float(np.sqrt(np.mean(err ** 2))), float(np.max(np.abs(row_err)))
-
-    def filtered_error(self, sim, ys):
-        """max |p_f - p_ref| / (rho0 g H) below 3h, p_f the linear-MLS pressure fit
-        (consph.pressure_filter: exact for linear fields, it filters the checkerboard null mode
-        of the multipliers, which exerts no force)."""
-        nf, H = sim.nf, self.depth(sim)
-        y = sim.x[:nf, 1]
-        below = y < ys - 3.0 * sim.scene.h
-        pf = filtered_pressure(sim)
-        return float(np.max(np.abs(pf - analytic.hydrostatic_pressure(y, H, self.g_now(sim), RHO0))[below])
-                     / (RHO0 * G * H))
 
     def energies(self, sim):
         nf = sim.nf
@@ -213,11 +226,15 @@ class Tank(Case):
         tag = f"t{sim.t:.6g}"
         top = self.surface(sim)
         ys = float(np.mean(top))
-        pmax, prms, prow = self.pressure_errors(sim, ys)
+        pmax, prms, prow = self.pressure_errors(sim, ys, sim.pressure()[:sim.nf])
+        # consph.pressure_filter: the linear-MLS fit, exact for linear fields, filters the
+        # multipliers' null modes (no force)
+        fmax, frms, frow = self.pressure_errors(sim, ys, filtered_pressure(sim))
         ek, ep = self.energies(sim)
         dx = sim.scene.dx
         return {f"p_err_max_below3h_{tag}": pmax, f"p_err_rms_below3h_{tag}": prms,
-                f"p_err_rowavg_max_below3h_{tag}": prow, f"p_err_filtered_max_below3h_{tag}": self.filtered_error(sim, ys),
+                f"p_err_rowavg_max_below3h_{tag}": prow, f"p_err_filtered_max_below3h_{tag}": fmax,
+                f"p_err_filtered_rms_below3h_{tag}": frms, f"p_err_filtered_rowavg_max_below3h_{tag}": frow,
                 f"Ek_over_Ep_{tag}": ek / ep,
                 f"surface_std_over_dx_{tag}": float(np.std(top) / dx),
                 f"surface_range_over_dx_{tag}": float((top.max() - top.min()) / dx),
@@ -244,10 +261,11 @@ class Tank(Case):
                             "reduce cfl; raise c0_factor (WCSPH) or tighten tol (constrained)")
         top = self.surface(sim)
         ys = float(np.mean(top))
-        pmax, prms, prow = self.pressure_errors(sim, ys)
+        pmax, prms, prow = self.pressure_errors(sim, ys, sim.pressure()[:sim.nf])
+        frow = self.pressure_errors(sim, ys, filtered_pressure(sim))[2]
         ek, ep = self.energies(sim)
         return {"t": sim.t, "T": self.T_of(sim.t), "Ek_over_Ep": ek / ep, "p_err_max_below3h": pmax,
-                "p_err_rowavg_max_below3h": prow, "surface_mean": ys,
+                "p_err_rowavg_max_below3h": prow, "p_err_filtered_rowavg_max_below3h": frow, "surface_mean": ys,
                 "surface_std_over_dx": float(np.std(top) / sim.scene.dx),
                 "v_max": float(np.max(np.linalg.norm(sim.v[:sim.nf], axis=1)))}
 
