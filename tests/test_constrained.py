@@ -268,3 +268,42 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     for r in np.unique(rows[deep]):
         assert abs(err[deep & (rows == r)].mean()) < 0.04
     assert np.all(sim.lam[:sim.nc] >= 0.0)
+
+
+def test_declared_artificial_viscosity_is_applied_and_dissipates(rng):
+    """A scene that declares ArtificialViscosity gets it in the constrained scheme too, with
+    c = av_speed: the difference of RATES with and without it equals the brute-force pair sum
+    of Monaghan (1992, Eq. 4.2) over approaching pairs, and its power sum_a m_a v_a . a_a is
+    negative (it only dissipates)."""
+    alpha, c = 0.1, 7.0
+    s_av = periodic_box(n=10, terms=[sc.ArtificialViscosity(alpha)])
+    s_0 = periodic_box(n=10)
+    v = 0.1 * rng.standard_normal((s_0.particles.n, 2))
+    f = {}
+    for name, s in (("av", s_av), ("none", s_0)):
+        s.particles.v[:] = v
+        sim = Constrained(s, ConstrainedParams(av_speed=c))
+        assert (sim._av is not None) == (name == "av")
+        sim.lam[:-1] = 0.0                            # the constraint force is not what is compared
+        sim.rates(sim.f)
+        f[name] = sim.f.copy()
+    diff = f["av"] - f["none"]
+    # brute force, all pairs with the minimum-image convention
+    x, m, h, k = sim.x, sim.m, s_0.h, s_0.kernel
+    L = s_0.box.length
+    ref = np.zeros_like(diff)
+    rho = sim.rho
+    for a in range(len(m)):
+        r = x[a] - x
+        r -= L * np.round(r / L)
+        d = np.linalg.norm(r, axis=1)
+        for b in np.nonzero((d > 0) & (d < k.support * h))[0]:
+            vr = np.dot(v[a] - v[b], r[b])
+            if vr >= 0:
+                continue
+            mu = h * vr / (d[b] ** 2 + 0.01 * h * h)
+            pi = -alpha * c * mu / (0.5 * (rho[a] + rho[b]))
+            gradW = float(k.dWdr(np.array([d[b]]), h, 2)[0]) / d[b] * r[b]
+            ref[a] -= m[b] * pi * gradW
+    assert np.max(np.abs(diff - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert np.sum(m[:, None] * v * diff) < 0.0
