@@ -34,7 +34,8 @@ RUNS = [
 ]
 MEASURES = {
     "taylor-green": ("decay_rate_err", "L1_v_rel", "L1_vmag_over_max", "nn_p1_over_dx", "disorder"),
-    "hydrostatic": ("p_err_rowavg_max_below3h", "p_err_max_below3h", "p_err_rms_below3h", "Ek_over_Ep",
+    "hydrostatic": ("p_err_rowavg_max_below3h", "p_err_max_below3h", "p_err_rms_below3h",
+                    "p_err_filtered_rowavg_max_below3h", "p_err_filtered_rms_below3h", "Ek_over_Ep",
                     "surface_std_over_dx", "surface_range_over_dx", "surface_drop_over_dx", "n_outside_tank"),
 }
 MEASURES["still-water-perturbed"] = MEASURES["hydrostatic"]
