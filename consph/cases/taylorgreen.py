@@ -66,11 +66,12 @@ spline at h = 1.3 dx, 1.2 h^2 per step left the particles less ordered after fiv
 than 0.4 h^2 did: a shift that large can overshoot).
 
 Re = 1000 (N = 50, t = 5, same conditions): WCSPH with global shifting A = 6, decay-rate
-error 48 %, L1_v_rel 19 % (128 s, heavy contention).  The constrained scheme fails (dt
-collapse) at t = 0.48 with shifting, 0.58 without, 0.37 with shifting and cfl = 0.1: from
-t ~ 0.3 the speed grows (N = 30: v_max 1.5 at t = 0.3, 3.3 at 0.35, 14 at 0.45) with the
-multipliers and forces, and the force limit shrinks dt; an instability of the scheme at
-low viscosity, not of the time step.
+error 48 %, L1_v_rel 19 % (128 s, heavy contention).  The constrained scheme at tol = 1e-4
+failed (dt collapse) at t = 0.48 with shifting, 0.58 without, 0.37 with shifting and cfl =
+0.1: from t ~ 0.3 the speed grew (N = 30: v_max 1.5 at t = 0.3, 3.3 at 0.35, 14 at 0.45)
+with the multipliers and forces.  At this case's default tol = 1e-2 it reaches t = 5 (N =
+30, commit 854a56f): decay-rate error 241 % with shifting, 379 % without; WCSPH with
+shifting 159 % (validation/README.md): at N = 30 every run loses the Re = 1000 vortex.
 
 References
 ----------
