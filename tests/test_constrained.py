@@ -249,6 +249,9 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     the filter's samples, mean 0.78 %, rows within 2.1 %, max 4.1 %); the raw per-particle pressure
     is within 5 - 80 %, the raw row averages within 4 - 6 %.  Without wall multipliers the
     same column reached 4e-3 and 200 %.  Issue 3's goal, 1 % per particle, is not met.
+    The 60 steps precede the column's slow instability without dissipation (it has no
+    artificial viscosity): E_kin / E_pot 1.4e-4 at 120 steps, 3.1e-4 at 240; with alpha = 0.1
+    2e-7 .. 3e-6 over 240 steps (consph/cases/tank.py, Status).
     """
     n, H = 20, 1.0
     s = _column(n, H)
