@@ -63,8 +63,11 @@ G, RHO0 = 9.81, 1000.0
 class DamBreakParams(CaseParams):
     """Dam-break parameters; probes are heights on the downstream wall as fractions of the column height.
 
-    Defaults for WCSPH: Monaghan artificial viscosity alpha = 0.02 (within the 0.01-0.05
-    usually used for this flow), delta-SPH delta = 0.1 (Antuono et al. 2010's value) in
+    Defaults: Monaghan artificial viscosity alpha = 0.02 (within the 0.01-0.05 usually used
+    for this flow) for both schemes (the constrained one with c = c0_factor u_ref, the same
+    numerical viscosity; before commit 6637ad5 it ignored the term: the front changed from
+    7.8 to 7.5 % RMS against Koshizuka & Oka at N = 40, validation/README.md); for WCSPH
+    only, delta-SPH delta = 0.1 (Antuono et al. 2010's value) in
     Antuono et al. (2010)'s form (diffusion = "antuono", the delta-SPH of Marrone et al.
     2011), c0 = 10 sqrt(g h_col).  Antuono's form is the consistent one: it vanishes on
     the hydrostatic density field, where Molteni & Colagrossi (2009)'s does not at the
