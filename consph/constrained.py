@@ -44,6 +44,8 @@ References
   molecular dynamics calculations, J. Comput. Phys. 52, 24-34.
 - Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
 - Lind, S.J., Xu, R., Stansby, P.K. & Rogers, B.D. (2012), J. Comput. Phys. 231, 1499-1523.
+- Monaghan, J.J. (1992), Smoothed particle hydrodynamics, Annu. Rev. Astron. Astrophys. 30,
+  543-574 (the artificial viscosity, applied where the scene declares it).
 """
 import os
 from dataclasses import dataclass
@@ -89,7 +91,8 @@ class ConstrainedParams:
     av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
         ArtificialViscosity(alpha); None: 10 u_ref.  The scheme has no sound speed: with
         c = c0_factor u_ref (make_constrained) it carries the same numerical viscosity
-        nu = alpha c h / (2 (d + 2)) as WCSPH (Monaghan 2005, Sec. 4.2)
+        nu = alpha c h / (2 (d + 2)) as WCSPH (Monaghan 1992, Eq. 4.2, set equal to the
+        2 (d + 2) laminar form of consph.pairs.laminar_viscosity at rho_a = rho_b)
     surface_deficit : None (default): with a free surface every row is unilateral.  A number in
         (0, 1]: a fluid row is unilateral only where sigma < -surface_deficit (a kernel deficit,
         the surface) and an equality inside the fluid; wall rows stay unilateral.  Measured with
