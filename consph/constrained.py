@@ -81,7 +81,8 @@ class ConstrainedParams:
     rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
     skin : Verlet skin as a fraction of the kernel support, >= 0
     velocity : "rattle" (projection, default) or "seed" (the seed's (2/dt) Omega lam kick only)
-    unilateral : None (auto: True iff the scene has FreeSurface), True or False
+    unilateral : None (auto: True iff the scene has FreeSurface), True (only with FreeSurface) or
+        False (only without)
     qp_solver : "auto", "osqp" or "mprgp" (unilateral solves)
     warm_start : warm-start the first CG solve of a step from the previous step's increment
     compliance : relative regularisation eps / mean(diag A) of the velocity solve, on the total
@@ -168,6 +169,9 @@ class Constrained(Projections):
         has_fs = scene.has(FreeSurface)
         if params.unilateral and not has_fs:
             raise ParameterError("unilateral", True, "only for scenes that declare FreeSurface()")
+        if params.unilateral is False and has_fs:
+            # equality rows at a free surface pull every surface particle in until its kernel is full
+            raise ParameterError("unilateral", False, "True or None (auto) for a scene that declares FreeSurface()")
         self.unilateral = has_fs if params.unilateral is None else bool(params.unilateral)
         # constraint rows: the fluid, and with unilateral constraints the walls too (see module docstring)
         self.nc = nc = pa.n if self.unilateral else nf

@@ -176,6 +176,13 @@ def test_unilateral_needs_free_surface():
     assert e.value.name == "unilateral"
 
 
+def test_free_surface_refuses_equality_constraints():
+    """The reverse of the test above: a free-surface scene asking for equality rows."""
+    with pytest.raises(ParameterError) as e:
+        Constrained(_column(n=8), ConstrainedParams(unilateral=False))
+    assert e.value.name == "unilateral" and "FreeSurface" in str(e.value)
+
+
 def test_non_converging_solve_raises(rng):
     s = _perturbed_box(rng, n=12, amp=0.1)
     sim = Constrained(s, ConstrainedParams(tol=1e-12, max_iter=1))
