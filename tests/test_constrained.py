@@ -273,10 +273,10 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     y = sim.x[:nf, 1]
     err = (filtered_pressure(sim) - 1000 * 9.81 * (H - y)) / (1000 * 9.81 * H)
     deep = y < y.max() - 3 * s.h
-    assert np.mean(np.abs(err[deep])) < 0.015
+    assert np.mean(np.abs(err[deep])) < 0.01          # measured 0.78 %: issue 3's 1 %, on the mean
     rows = np.round(y / dx - 0.5).astype(int)
     for r in np.unique(rows[deep]):
-        assert abs(err[deep & (rows == r)].mean()) < 0.04
+        assert abs(err[deep & (rows == r)].mean()) < 0.03   # measured within 2.1 %
     assert np.all(sim.lam[:sim.nc] >= 0.0)
 
 
