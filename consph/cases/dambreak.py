@@ -77,7 +77,10 @@ class DamBreakParams(CaseParams):
     3.27 -> 2.55 (N = 40), 2.00 -> 1.33 (N = 40, cfl = 0.2), 1.71 -> 3.41 (N = 80); RMS vs
     Buchner (2002) over 2 <= T <= 7: 0.62 -> 0.29, 0.39 -> 0.28, 0.29 -> 0.47 - the first
     impact is a spray of single particles hitting the wall, and these figures move by up
-    to a factor 2 when the samples are shifted by 0.01 in T.  rho_err_bound = 0.3 is a
+    to a factor 2 when the samples are shifted by 0.01 in T.  (Those antuono figures came from
+    a working tree before commit 7c20c1e; the committed code from 7c20c1e on gives, at N = 40,
+    peak P 4.21 and RMS 0.40, bit for bit the same at 7c20c1e and 854a56f, and at N = 80 1.10
+    and 0.25; validation/README.md.)  rho_err_bound = 0.3 is a
     blow-up detector: the impact on the downstream wall compresses WCSPH by about 10 %
     at c0_factor = 10.
     """
