@@ -135,9 +135,11 @@ def test_momentum_changes_by_body_force_only(rng):
     assert np.max(np.abs(momentum(sim.v, sim.m, sim.nf) - expected)) < 1e-11 * np.abs(expected).max()
 
 
-def test_total_mass_conserved_by_density_diffusion(rng):
-    """sum_a V_a drho_a/dt = 0 for the antisymmetric delta-SPH flux (equal volumes)."""
-    sim = _random_box(rng, [sc.DensityDiffusion(0.5)])
+@pytest.mark.parametrize("form", ["molteni", "antuono"])
+def test_total_mass_conserved_by_density_diffusion(rng, form):
+    """sum_a V_a drho_a/dt = 0 for the antisymmetric delta-SPH flux (equal volumes); Antuono's
+    corrected flux psi_ab is antisymmetric too."""
+    sim = _random_box(rng, [sc.DensityDiffusion(0.5, form)])
     sim.v[:] = 0.0                      # continuity off: only the diffusion flux remains
     sim.rho[:] = 1000.0 * (1 + 0.01 * rng.standard_normal(sim.nf))
     sim.rates(sim.f, sim.drho)
@@ -278,17 +280,6 @@ def test_antuono_diffusion_vanishes_on_a_hydrostatic_column_molteni_does_not(dim
     scale = 0.1 * sim.scene.h * 10.0 * 1000.0 * 9.81 / 10.0 ** 2 / sim.scene.h   # delta h c0 |grad rho| / h
     assert rates["molteni"] > 0.1 * scale
     assert rates["antuono"] < 1e-9 * scale
-
-
-def test_antuono_diffusion_conserves_mass(rng):
-    """sum_a V_a drho_a/dt = 0: the corrected flux psi_ab is antisymmetric too."""
-    sim = _random_box(rng, [sc.DensityDiffusion(0.5, "antuono")])
-    sim.v[:] = 0.0
-    sim.rho[:] = 1000.0 * (1 + 0.01 * rng.standard_normal(sim.nf))
-    sim.rates(sim.f, sim.drho)
-    flux = sim.m / sim.rho * sim.drho
-    assert np.abs(flux).max() > 0.0
-    assert abs(np.sum(flux)) < 1e-12 * np.sum(np.abs(flux))
 
 
 def test_unknown_diffusion_form_is_refused():

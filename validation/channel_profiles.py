@@ -11,11 +11,20 @@ import os
 from consph.sweep import run_dir
 
 try:
-    from . import vtu
+    from . import study, vtu
 except ImportError:
+    import study
     import vtu
 
 TIMES = (0.02, 0.1, 1.0)
+KEYS = ("L2_vx_rel_t0.02", "L2_vx_rel_t0.1", "L2_vx_rel_t1")      # the errors at TIMES
+NOTE = "Cubic spline, h = 1.3 dx, Morris viscosity, c0 = 10 u_ref (WCSPH), tol = 1e-4 (constrained); to t = 1 s."
+
+
+def main(case, argv):
+    """The channel study of ``case`` ("poiseuille" or "couette"): validation/study.py with KEYS,
+    and profiles.csv written by :func:`export`."""
+    return study.main(case, argv, keys=KEYS, extra=export, note=NOTE)
 
 
 def export(out, rows):

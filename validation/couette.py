@@ -12,11 +12,6 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import channel_profiles
-import study
-
-KEYS = ("L2_vx_rel_t0.02", "L2_vx_rel_t0.1", "L2_vx_rel_t1")
 
 if __name__ == "__main__":
-    sys.exit(study.main("couette", sys.argv[1:], keys=KEYS, extra=channel_profiles.export,
-                        note="Cubic spline, h = 1.3 dx, Morris viscosity, c0 = 10 u_ref (WCSPH), tol = 1e-4 "
-                             "(constrained); to t = 1 s."))
+    sys.exit(channel_profiles.main("couette", sys.argv[1:]))

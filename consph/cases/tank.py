@@ -226,10 +226,11 @@ class Tank(Case):
         tag = f"t{sim.t:.6g}"
         top = self.surface(sim)
         ys = float(np.mean(top))
-        pmax, prms, prow = self.pressure_errors(sim, ys, sim.pressure()[:sim.nf])
+        pr = sim.pressure()
+        pmax, prms, prow = self.pressure_errors(sim, ys, pr[:sim.nf])
         # consph.pressure_filter: the linear-MLS fit, exact for linear fields, filters the
         # multipliers' null modes (no force)
-        fmax, frms, frow = self.pressure_errors(sim, ys, filtered_pressure(sim))
+        fmax, frms, frow = self.pressure_errors(sim, ys, filtered_pressure(sim, pr))
         ek, ep = self.energies(sim)
         dx = sim.scene.dx
         return {f"p_err_max_below3h_{tag}": pmax, f"p_err_rms_below3h_{tag}": prms,
@@ -261,8 +262,9 @@ class Tank(Case):
                             "reduce cfl; raise c0_factor (WCSPH) or tighten tol (constrained)")
         top = self.surface(sim)
         ys = float(np.mean(top))
-        pmax, prms, prow = self.pressure_errors(sim, ys, sim.pressure()[:sim.nf])
-        frow = self.pressure_errors(sim, ys, filtered_pressure(sim))[2]
+        pr = sim.pressure()
+        pmax, prms, prow = self.pressure_errors(sim, ys, pr[:sim.nf])
+        frow = self.pressure_errors(sim, ys, filtered_pressure(sim, pr))[2]
         ek, ep = self.energies(sim)
         return {"t": sim.t, "T": self.T_of(sim.t), "Ek_over_Ep": ek / ep, "p_err_max_below3h": pmax,
                 "p_err_rowavg_max_below3h": prow, "p_err_filtered_rowavg_max_below3h": frow, "surface_mean": ys,
