@@ -87,6 +87,10 @@ class ConstrainedParams:
     warm_start : warm-start the first CG solve of a step from the previous step's increment
     compliance : relative regularisation eps / mean(diag A) of the velocity solve, on the total
         multiplier (see the module docstring), [0, 0.1]; default 1e-6 (= consph.solvers.EPS_REL)
+    proximal : relative proximal regularisation eps_p / mean(diag A) of the velocity solve's
+        increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 1e-3 (see consph.projection: the
+        proximal point method across steps; it leaves the near-null modes of J^T where lam^n had
+        them instead of chasing them, which halves to sevenths the velocity iterations)
     precond : "jacobi" (default, jitted) or "amg" (smoothed aggregation on the explicit A, optional
         extra ``amg``; consph.precond: measured not to pay, kept for the comparison)
     av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
@@ -113,6 +117,7 @@ class ConstrainedParams:
     warm_start: bool = True
     surface_deficit: float | None = None
     compliance: float = 1e-6
+    proximal: float = 1e-3
     precond: str = "jacobi"
     av_speed: float | None = None
 
@@ -135,6 +140,7 @@ class ConstrainedParams:
         if self.unilateral not in (None, True, False):
             raise ParameterError("unilateral", self.unilateral, "None, True or False")
         check_range("compliance", self.compliance, 0.0, 0.1)
+        check_range("proximal", self.proximal, 0.0, 0.1)
         if self.av_speed is not None:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)
         if self.precond not in PRECONDITIONERS:
@@ -296,7 +302,7 @@ class Constrained(Projections):
         prm = self.params
         return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
                 "kernel": self.scene.kernel.name, "skin": prm.skin, "tol": prm.tol, "max_iter": prm.max_iter,
-                "velocity": prm.velocity, "compliance": prm.compliance, "precond": prm.precond, "unilateral": self.unilateral, "periodic_projection": self.project,
+                "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal, "precond": prm.precond, "unilateral": self.unilateral, "periodic_projection": self.project,
                 "terms": [type(t).__name__ for t in self.scene.terms],
                 "av_speed": None if self._av is None else float(self._av[1]),
                 "terms_not_applied": ["DensityDiffusion"] if self.scene.has(DensityDiffusion) else []}
@@ -328,7 +334,7 @@ class Constrained(Projections):
 def make_constrained(scene, p):
     """The constrained scheme from case parameters ``p`` (consph.cases.base.CaseParams)."""
     kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref)
-    for name in ("max_iter", "velocity", "qp_solver", "precond", "compliance"):   # the last two once CaseParams has them
+    for name in ("max_iter", "velocity", "qp_solver", "precond", "compliance", "proximal"):
         if hasattr(p, name):
             kw[name] = getattr(p, name)
     return Constrained(scene, ConstrainedParams(**kw))

@@ -270,20 +270,22 @@ class Projections:
         rhs = 0.5 * dt * jv
         if not self.unilateral and np.abs(rhs).max() <= VEL_FRACTION * prm.tol:
             return 0                                   # already divergence-free to tolerance
-        op = self._operator(nl, coef, prm.compliance)
+        # (A + (eps_c + eps_p) I) dlam = rhs - eps_c lam^n: compliance eps_c on the total (Bodin et al.
+        # 2012, Sec. 4), proximal eps_p on the increment (Rockafellar 1976; see the module docstring)
+        op = self._operator(nl, coef, prm.compliance + prm.proximal)
+        eps_c = op.eps * prm.compliance / (prm.compliance + prm.proximal) if op.eps > 0.0 else 0.0
         if self.unilateral:
             x0 = self.lam[:nc].copy()
             gap = np.where(self._lo == 0.0, np.minimum(sigma, 0.0), 0.0)   # equality rows: J v'' = 0
-            svec = rhs + 0.5 * gap + op.matvec(x0) - op.eps * x0
+            svec = rhs + 0.5 * gap + op.matvec(x0) - eps_c * x0
             x = x0.copy()
             it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
             x -= x0
         else:
-            # compliance on the total (Bodin et al. 2012, Sec. 4): (A + eps I) dlam = rhs - eps lam^n
             # cold start: warm-starting from the previous step's increment doubled the iterations
             # (periodic box, N = 1e4: 64 against 32 per step)
             x = np.zeros(nc)
-            b = rhs - op.eps * self.lam[:nc] if op.eps > 0.0 else rhs
+            b = rhs - eps_c * self.lam[:nc] if eps_c > 0.0 else rhs
             it = self._cg(op, b, x, VEL_FRACTION * prm.tol)
         jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                self.m, self.rho0, x, self._tmp)
