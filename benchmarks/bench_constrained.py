@@ -72,10 +72,10 @@ def init_box_velocity(sim):
 SCENES = {"box": (box_scene, init_box_velocity), "column": (column_scene, None)}
 
 
-def constrained_run(scene_name, N, a, precond):
+def constrained_run(scene_name, N, a, precond, proximal):
     make, init = SCENES[scene_name]
     s = make(N)
-    sim = Constrained(s, ConstrainedParams(tol=a.tol, precond=precond))
+    sim = Constrained(s, ConstrainedParams(tol=a.tol, precond=precond, proximal=proximal))
     if init:
         init(sim)
         sim.rates(sim.f)
@@ -110,40 +110,44 @@ def wcsph_step(scene_name, N, a):
     sim = WCSPH(s, WCSPHParams(c0=10.0 * s.u_ref))
     if init:
         init(sim)
-    for _ in range(a.warmup):
+    for _ in range(a.wwarmup):
         sim.step(sim.stable_dt())
     ts = []
-    for _ in range(a.steps):
+    for _ in range(a.wsteps):
         dt = sim.stable_dt()
         t0 = time.perf_counter()
         sim.step(dt)
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), dt
+    return statistics.mean(ts), dt
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="1e3,1e4,1e5")
     ap.add_argument("--scenes", default="box,column")
-    ap.add_argument("--steps", type=int, default=3)
-    ap.add_argument("--warmup", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--warmup", type=int, default=20)
+    ap.add_argument("--wwarmup", type=int, default=5, help="WCSPH warm-up steps (its cost per step does not "
+                    "depend on the flow's state; the jittered box fails WCSPH's density bound after ~80 steps)")
+    ap.add_argument("--wsteps", type=int, default=40, help="timed WCSPH steps (mean: neighbour rebuilds amortised)")
+    ap.add_argument("--proximal", default="1e-3", help="comma list of ConstrainedParams.proximal values")
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--precond", default="jacobi")
     a = ap.parse_args(argv)
     sizes = [int(float(v)) for v in a.sizes.split(",")]
-    print(f"threads = {numba.get_num_threads()}, tol = {a.tol:g}, {a.warmup} warm-up + {a.steps} timed steps; "
-          "times in ms per step (means; WCSPH: median)")
-    hdr = (f"{'scene':>6} {'prec':>6} {'N':>7} {'step':>8} {'RATES':>7} {'J asm':>7} {'solve':>8} {'GN':>4} "
+    print(f"threads = {numba.get_num_threads()}, tol = {a.tol:g}, {a.warmup} warm-up + {a.steps} timed steps "
+          f"(WCSPH: {a.wsteps}); times in ms per step (means)")
+    hdr = (f"{'scene':>6} {'prec':>6} {'prox':>6} {'N':>7} {'step':>8} {'RATES':>7} {'J asm':>7} {'solve':>8} {'GN':>4} "
            f"{'pos its':>7} {'vel its':>7} {'WCSPH':>7} {'ratio':>6} {'dt ratio':>8}")
     print(hdr)
     for scene_name in a.scenes.split(","):
-        for precond in a.precond.split(","):
+        for precond, prox in [(pc, float(px)) for pc in a.precond.split(",") for px in a.proximal.split(",")]:
             rows = []
             for N in sizes:
-                c = constrained_run(scene_name, N, a, precond)
+                c = constrained_run(scene_name, N, a, precond, prox)
                 w, wdt = wcsph_step(scene_name, N, a)
                 rows.append(c)
-                print(f"{scene_name:>6} {precond:>6} {c['N']:>7d} {1e3 * c['step']:>8.1f} {1e3 * c['rates']:>7.1f} "
+                print(f"{scene_name:>6} {precond:>6} {prox:>6.0e} {c['N']:>7d} {1e3 * c['step']:>8.1f} {1e3 * c['rates']:>7.1f} "
                       f"{1e3 * c['jac']:>7.1f} {1e3 * c['solve']:>8.1f} {c['gn']:>4.1f} {c['pos']:>7.1f} "
                       f"{c['vel']:>7.1f} {1e3 * w:>7.2f} {c['step'] / w:>6.1f} {c['dt'] / wdt:>8.1f}", flush=True)
             if len(rows) > 1:
@@ -151,7 +155,7 @@ def main(argv=None):
                 e_t = np.polyfit(lN, np.log([r["solve"] for r in rows]), 1)[0]
                 its = [max(r["pos"] + r["vel"], 1.0) for r in rows]
                 e_i = np.polyfit(lN, np.log(its), 1)[0]
-                print(f"{scene_name:>6} {precond:>6}: solve time ~ N^{e_t:.2f}, iterations ~ N^{e_i:.2f}")
+                print(f"{scene_name:>6} {precond:>6} {prox:>6.0e}: solve time ~ N^{e_t:.2f}, iterations ~ N^{e_i:.2f}")
 
 
 if __name__ == "__main__":

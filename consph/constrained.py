@@ -67,7 +67,7 @@ from .shifting import shift
 
 VELOCITY_MODES = ("rattle", "seed")
 QP_SOLVERS = ("auto", "osqp", "mprgp")
-PRECONDITIONERS = ("jacobi", "amg")
+PRECONDITIONERS = ("auto", "jacobi", "schwarz", "amg")
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ class ConstrainedParams:
     surface_deficit: float | None = None
     compliance: float = 1e-6
     proximal: float = 1e-3
-    precond: str = "jacobi"
+    precond: str = "auto"
     av_speed: float | None = None
 
     def __post_init__(self):
@@ -201,6 +201,7 @@ class Constrained(Projections):
         self._mprgp_cache = {}
         self._lo = np.zeros(nc)                 # lower bounds of the multipliers (unilateral: 0 or -inf)
         self._amg = AMGCache() if params.precond == "amg" else None
+        self._sw = None
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(self, self._av)
         timestep.check_forced(self.params.dt, self.dt_limits())

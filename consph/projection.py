@@ -76,10 +76,11 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from .constraints import density, j_u, jt_lam
+from .constraints import density, j_u, minv_jt_pairs
 from .errors import RunFailed
 from .precond import active_set_qp
 from .precond import pcg as amg_pcg
+from .schwarz import Schwarz
 from .solvers import EPS_REL, Operator, cg, mprgp, osqp_solve
 
 OSQP_MAX_N = 100        # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
@@ -87,15 +88,17 @@ OSQP_MAX_N = 100        # "auto": OSQP (explicit A) up to this many fluid partic
 CG_FRACTION = 0.25      # inner position solves stop at max |linear residual| <= CG_FRACTION * tol
 ACTIVE_REL = 1e-8       # a multiplier counts as active above ACTIVE_REL x the largest
 VEL_FRACTION = 0.1
+SCHWARZ_AFTER = 20      # precond "auto": Jacobi-PCG iterations of a solve before the Schwarz preconditioner
+                        # is built (its setup costs about 12 products on the cubic-spline box, N = 1e4)
 
 
 @njit(cache=True, parallel=True)
-def _displace(nf, coef, m, jtl, x, dr, lo, length, periodic):
-    """r_i += dr_i with dr_i = -(coef / m_i) (J^T dlam)_i = sum_j Omega_ij dlam_j; wrap periodic axes."""
+def _displace(nf, coef, mjt, x, dr, lo, length, periodic):
+    """r_i += dr_i with dr_i = -coef (M^-1 J^T dlam)_i = sum_j Omega_ij dlam_j; wrap periodic axes."""
     dim = x.shape[1]
     for i in prange(nf):
         for d in range(dim):
-            e = -coef / m[i] * jtl[i, d]
+            e = -coef * mjt[i, d]
             dr[i, d] += e
             x[i, d] += e
             if periodic[d]:
@@ -153,6 +156,9 @@ class Projections:
             it, _ = active_set_qp(op, svec, x, self._lo, tol, self.params.cg_max_iter, self._amg_for(op), mprgp,
                                   self._mprgp_cache)
             return it
+        # Jacobi-scaled MPRGP also with precond="schwarz": Schwarz in face (z = R_F M^-1 R_F g in the
+        # conjugate-gradient steps) was measured slower on the still column (N = 1e4, a velocity QP:
+        # 53 products against 37; 60 with blocks of the warm start's free rows only)
         it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter, cache=self._mprgp_cache, lo=self._lo)
         return it
 
@@ -160,19 +166,35 @@ class Projections:
         return self._amg.get(op, self.scene, self.neighbours.nl, self.m, self.rho0)
 
     def _cg(self, op, b, x, tol):
-        """Equality solve op x = b in place; iterations (AMG-PCG or the jitted Jacobi-PCG)."""
+        """Equality solve op x = b in place; iterations (AMG-PCG, or the jitted PCG: Jacobi or Schwarz).
+
+        precond "auto": Jacobi for the first SCHWARZ_AFTER iterations of a solve; one still
+        unconverged then builds the step's Schwarz preconditioner and continues from its iterate.
+        """
         if self._amg is not None:
             it, _ = amg_pcg(op.matvec, np.array(b, dtype=np.float64), x, tol, self.params.cg_max_iter,
                             self._amg_for(op).apply, project=self.project)
             self._amg.note(it)
             return it
-        it, _ = cg(op, b, x, tol, self.params.cg_max_iter)
-        return it
+        prec, maxit = self.params.precond, self.params.cg_max_iter
+        if prec == "jacobi" or self._sw is not None:
+            it, _ = cg(op, b, x, tol, maxit, self._sw)
+            return it
+        it, res = (0, np.inf) if prec == "schwarz" else cg(op, b, x, tol, min(SCHWARZ_AFTER, maxit))
+        if res <= tol or it >= maxit:
+            return it
+        # the step's Schwarz preconditioner, built at its first hard solve and kept for the rest of the
+        # step (the Gauss-Newton iterations and the velocity solve): measured on the periodic box
+        # (N = 1e4), one kept from the previous step needs 1.6x the iterations
+        self._sw = Schwarz(op, self.x, self.scene.dx, self.scene.box)
+        it2, _ = cg(op, b, x, tol, maxit - it, self._sw)
+        return it + it2
 
     def solve(self, dt):
         """Stage 4 (see the module docstring): position projection, then velocity projection."""
         t0 = time.perf_counter()
         prm, nf, nc = self.params, self.nf, self.nc
+        self._sw = None                                # the step's Schwarz preconditioner, when built
         res0, res, k, its = self._project_positions(dt)
         if prm.velocity == "rattle":
             # positions were projected without a velocity kick (post-stabilisation): RATTLE's kick
@@ -243,9 +265,8 @@ class Projections:
                 self._dlam_prev[:] = d
             self._dlam += d
             # r' = r^{n+1} + sum_j Omega_ij dlam_j, Omega_ij = -(dt^2/(2 m_i)) grad_i sigma_j
-            jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-                   self.m, self.rho0, d, self._tmp)
-            _displace(nf, coef, self.m, self._tmp, self.x, self._dr, b.lo, b.length, b.periodic)
+            minv_jt_pairs(nf, nc, op.gptr, op.gidx, op.gvec, self.m, d, self._tmp)
+            _displace(nf, coef, self._tmp, self.x, self._dr, b.lo, b.length, b.periodic)
             k += 1
 
     def _project_velocity(self, dt, sigma):
@@ -287,9 +308,8 @@ class Projections:
             x = np.zeros(nc)
             b = rhs - eps_c * self.lam[:nc] if eps_c > 0.0 else rhs
             it = self._cg(op, b, x, VEL_FRACTION * prm.tol)
-        jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-               self.m, self.rho0, x, self._tmp)
-        self.v[:nf] -= dt * self._tmp / self.m[:nf, None]
-        self.f -= self._tmp / self.m[:nf, None]
+        minv_jt_pairs(nf, nc, op.gptr, op.gidx, op.gvec, self.m, x, self._tmp)      # M^-1 J^T dlam
+        self.v[:nf] -= dt * self._tmp
+        self.f -= self._tmp
         self.lam[:nc] += x
         return it

@@ -55,6 +55,7 @@ import scipy.sparse as sp
 from numba import njit
 
 from .constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
+from .schwarz import _apply as _schwarz_apply
 
 EPS_REL = 1e-6
 
@@ -142,9 +143,20 @@ def _amax(a):
 
 
 @njit(cache=True)
+def _precondition(r, diag, sw, w, z):
+    """z = M^-1 r: Jacobi (``sw`` None) or additive Schwarz (``sw`` = consph.schwarz.Schwarz.args())."""
+    if sw is None:
+        for j in range(r.size):
+            z[j] = r[j] / diag[j]
+    else:
+        _schwarz_apply(sw[0], sw[1], sw[2], sw[3], sw[4], r, w, z)
+
+
+@njit(cache=True)
 def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
-         b, x, diag, tol, maxit):
-    """Jacobi-PCG on A x = b in place on ``x``; returns (iterations, max |b - A x|)."""
+         b, x, diag, tol, maxit, sw):
+    """PCG on A x = b in place on ``x`` (Jacobi, or Schwarz ``sw``); returns (iterations, max |b - A x|)."""
+    w = np.empty(0) if sw is None else np.empty(sw[2].size)
     tmp = np.empty((nmove, gvec.shape[1]))
     r = np.empty(nf)
     z = np.empty(nf)
@@ -163,8 +175,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
     res = _amax(r)
     if res <= tol:
         return 0, res
-    for j in range(nf):
-        z[j] = r[j] / diag[j]
+    _precondition(r, diag, sw, w, z)
     if project:
         _remove_mean(z)
     for j in range(nf):
@@ -184,8 +195,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
         res = _amax(r)
         if res <= tol:
             break
-        for j in range(nf):
-            z[j] = r[j] / diag[j]
+        _precondition(r, diag, sw, w, z)
         if project:
             _remove_mean(z)
         rz_new = _dot(r, z)
@@ -196,10 +206,13 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
     return it, res
 
 
-def cg(op, b, x, tol, maxit):
-    """Solve op x = b in place on ``x`` (warm start); (iterations, max residual)."""
+def cg(op, b, x, tol, maxit, schwarz=None):
+    """Solve op x = b in place on ``x`` (warm start); (iterations, max residual).
+
+    ``schwarz``: a consph.schwarz.Schwarz preconditioner of ``op`` (default: Jacobi)."""
     b = np.array(b, dtype=np.float64)
-    it, res = _pcg(*op.args(), b, x, op.diag, float(tol), int(maxit))
+    sw = None if schwarz is None else schwarz.args()
+    it, res = _pcg(*op.args(), b, x, op.diag, float(tol), int(maxit), sw)
     return int(it), float(res)
 
 

@@ -1,5 +1,5 @@
 """Determinism (issue 6, item 5): the same scene and parameters give the same bits on 1 and 2 threads
-and across repeated runs, for both schemes, the CG, MPRGP and OSQP solves included.
+and across repeated runs, for both schemes, the CG (Jacobi and Schwarz), MPRGP and OSQP solves included.
 
 The parallel loops gather (each thread writes only its own rows) and every reduction
 is serial, so the thread count cannot change a sum's order.  Thread tests need
@@ -16,6 +16,7 @@ from consph.simulate import get_scheme
 SETUPS = {   # case, scheme, resolution, overrides, steps
     "wcsph-poiseuille": ("poiseuille", "wcsph", 10, {}, 12),
     "constrained-cg-poiseuille": ("poiseuille", "constrained", 10, {}, 6),
+    "constrained-schwarz-taylorgreen": ("taylor-green", "constrained", 16, {"precond": "schwarz"}, 4),
     "constrained-mprgp-dambreak": ("dam-break", "constrained", 8, {"qp_solver": "mprgp"}, 8),
     "constrained-osqp-dambreak": ("dam-break", "constrained", 4, {"qp_solver": "osqp"}, 1),   # ~2 s a step
 }

@@ -41,7 +41,7 @@ class CaseParams:
     max_iter: int = 20
     velocity: str = "rattle"
     qp_solver: str = "auto"
-    precond: str = "jacobi"
+    precond: str = "auto"
     compliance: float = 1e-6
     proximal: float = 1e-3
 

@@ -1,0 +1,98 @@
+"""The overlapping block-Jacobi (additive Schwarz) preconditioner of the equality solves."""
+import numba
+import numpy as np
+import pytest
+
+from consph import scene as sc
+from consph.cases.tank import still_column
+from consph.constrained import Constrained, ConstrainedParams
+from consph.particles import lattice
+from consph.precond import explicit
+from consph.schwarz import Schwarz
+from consph.solvers import cg
+
+
+def _disordered_box(rng, n=24, amp=0.15):
+    dx = 1.0 / n
+    b = sc.SceneBuilder(dim=2, dx=dx, rho0=1000.0)
+    b.add_particles(np.mod(lattice([0.0, 0.0], [1.0, 1.0], dx) + amp * dx * rng.standard_normal((n * n, 2)), 1.0))
+    return b.build(box=([0.0, 0.0], [1.0, 1.0]), periodic=(True, True), terms=[], h_factor=1.3,
+                   kernel="cubic_spline", u_ref=1.0)
+
+
+def _operator(scene, dt=1e-3):
+    sim = Constrained(scene, ConstrainedParams())
+    nl = sim.neighbours.update(sim.x)
+    return sim, sim._operator(nl, 0.5 * dt * dt), nl
+
+
+@pytest.mark.parametrize("which", ["periodic box", "column with wall rows"])
+def test_apply_matches_the_dense_block_solves(rng, which):
+    """M^-1 r = sum over grids and blocks of R_B^T A_BB^-1 R_B r, A from the explicit sparse
+    J M^-1 J^T (an independent assembly), and every row lies in exactly one block of each grid."""
+    scene = _disordered_box(rng) if which == "periodic box" else still_column(12)
+    sim, op, nl = _operator(scene)
+    pc = Schwarz(op, sim.x, scene.dx, scene.box)
+    for g in range(pc.grid_ptr.size - 1):
+        rows = pc.brows[pc.bptr[pc.grid_ptr[g]]:pc.bptr[pc.grid_ptr[g + 1]]]
+        assert np.array_equal(np.sort(rows), np.arange(op.nf))
+    if which != "periodic box":
+        assert op.nf > op.nmove                              # wall rows carry constraints
+    sizes = np.diff(pc.bptr)
+    assert sizes.max() > 20                                  # blocks, not Jacobi in disguise
+    A = explicit(op, scene, nl, sim.m, sim.rho0).tocsr()
+    r = rng.standard_normal(op.nf)
+    ref = np.zeros(op.nf)
+    for b in range(pc.bptr.size - 1):
+        rows = pc.brows[pc.bptr[b]:pc.bptr[b + 1]]
+        ref[rows] += np.linalg.solve(A[rows][:, rows].toarray(), r[rows])
+    assert np.max(np.abs(pc.apply(r) - ref)) < 1e-10 * np.max(np.abs(ref))
+    assert r @ pc.apply(r) > 0.0                             # positive definite
+
+
+def test_schwarz_pcg_meets_the_same_tolerance_in_fewer_iterations(rng):
+    """On disordered particles A has a band of small, non-smooth eigenvalues (near-null vectors of
+    J^T): local block solves cut the iterations; both reach max |b - A x| <= tol."""
+    scene = _disordered_box(rng, n=32)
+    sim, op, nl = _operator(scene)
+    b = rng.standard_normal(op.nf) * 1e-3
+    b -= b.mean()
+    tol = 1e-7
+    x_j, x_s = np.zeros(op.nf), np.zeros(op.nf)
+    it_j, res_j = cg(op, b, x_j, tol, 10000)
+    it_s, res_s = cg(op, b, x_s, tol, 10000, Schwarz(op, sim.x, scene.dx, scene.box))
+    for x in (x_j, x_s):
+        r = b - op.matvec(x)
+        assert np.max(np.abs(r - r.mean())) <= 1.01 * tol
+    assert it_s < 0.5 * it_j
+    assert np.max(np.abs((x_s - x_s.mean()) - (x_j - x_j.mean()))) < 1e-2 * np.max(np.abs(x_j))
+
+
+@pytest.mark.parametrize("precond", ["schwarz", "auto"])
+def test_constrained_steps_with_schwarz_reach_tolerance(rng, precond):
+    """Whole steps on a disordered box in a vortex: the residual after the solve is within tol,
+    and "auto" builds the preconditioner only when a solve is hard."""
+    scene = _disordered_box(rng, n=20)
+    sim = Constrained(scene, ConstrainedParams(tol=1e-6, precond=precond))
+    k = 2 * np.pi
+    sim.v[:, 0] = np.sin(k * sim.x[:, 0]) * np.cos(k * sim.x[:, 1])
+    sim.v[:, 1] = -np.cos(k * sim.x[:, 0]) * np.sin(k * sim.x[:, 1])
+    sim.rates(sim.f)
+    for _ in range(3):
+        sim.step(sim.stable_dt())
+        assert sim.last["residual_after"] <= 1e-6
+    assert sim._sw is not None                                # this flow needs it every step
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_build_and_apply_are_thread_independent(rng):
+    scene = _disordered_box(rng)
+    sim, op, nl = _operator(scene)
+    r = rng.standard_normal(op.nf)
+    out = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        pc = Schwarz(op, sim.x, scene.dx, scene.box)
+        out.append((pc.fval.copy(), pc.apply(r)))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
