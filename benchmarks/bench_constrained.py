@@ -132,7 +132,7 @@ def main(argv=None):
     ap.add_argument("--wsteps", type=int, default=40, help="timed WCSPH steps (mean: neighbour rebuilds amortised)")
     ap.add_argument("--proximal", default="1e-3", help="comma list of ConstrainedParams.proximal values")
     ap.add_argument("--tol", type=float, default=1e-4)
-    ap.add_argument("--precond", default="jacobi")
+    ap.add_argument("--precond", default="auto")
     a = ap.parse_args(argv)
     sizes = [int(float(v)) for v in a.sizes.split(",")]
     print(f"threads = {numba.get_num_threads()}, tol = {a.tol:g}, {a.warmup} warm-up + {a.steps} timed steps "

@@ -90,9 +90,13 @@ class ConstrainedParams:
     proximal : relative proximal regularisation eps_p / mean(diag A) of the velocity solve's
         increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 1e-3 (see consph.projection: the
         proximal point method across steps; it leaves the near-null modes of J^T where lam^n had
-        them instead of chasing them, which halves to sevenths the velocity iterations)
-    precond : "jacobi" (default, jitted) or "amg" (smoothed aggregation on the explicit A, optional
-        extra ``amg``; consph.precond: measured not to pay, kept for the comparison)
+        them instead of chasing them: measured 1.7x fewer products per step on the hydrostatic tank,
+        7x on the N = 1e4 still column, the same on the dam break and the perturbed tank)
+    precond : the equality solves' preconditioner: "auto" (default: Jacobi, and the additive
+        Schwarz preconditioner of consph.schwarz from a solve's SCHWARZ_AFTER-th iteration on),
+        "schwarz", "jacobi" or "amg" (smoothed aggregation on the explicit A, optional extra
+        ``amg``; consph.precond: measured not to pay, kept for the comparison).  Unilateral
+        solves use Jacobi-scaled MPRGP with every choice but "amg"
     av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
         ArtificialViscosity(alpha); None: 10 u_ref.  The scheme has no sound speed: with
         c = c0_factor u_ref (make_constrained) it carries the same numerical viscosity

@@ -32,7 +32,11 @@ Laplacian of the same pairs 1377 - 2591.  The wide stencil (66 non-zeros a row)
 coarsens 3658 rows to 49 - 145 in one level, and A's near-null oscillatory modes (the
 checkerboard of J^T) are neither smoothed by the relaxation nor represented on the
 coarse level; the Laplacian lacks those modes altogether, so it preconditions them
-badly.  A geometric two-level method that knows the modes would be the next thing to try.
+badly.  A geometric two-level method (piecewise-constant aggregates on 3 - 8 dx cells, exact
+coarse solve) does not know them either: measured on the disordered periodic box (N = 1e4)
+it left the iterations unchanged (164 - 166 against Jacobi's 158), and on a still column
+after 120 steps of a free-surface problem the equality solve on the active rows took 307
+against 235.  Local exact solves do: :mod:`consph.schwarz`.
 
 References
 ----------

@@ -48,6 +48,26 @@ Sec. 4): eps lam stays below the solve tolerance up to compliance ~ 1e-3, and at
 Gauss-Newton iterations.  :mod:`consph.pressure_filter` reports the pressure the fluid
 feels (null mode removed).
 
+The proximal term (``proximal`` eps_p, default 1e-3 of mean(diag A)): the velocity solve
+regularises its increment, (A + eps_p I) dlam = rhs, i.e. it minimises
+1/2 dlam A dlam - rhs dlam + eps_p/2 |dlam|^2 over the step: one proximal-point iteration
+(Rockafellar 1976) per time step, warm-started from lam^n, so over steps lam converges to
+the unregularised multipliers on every mode with eigenvalue a >> eps_p, while the near-null
+modes of J^T (a << eps_p, patterns of lam that exert almost no force) keep what lam^n had
+instead of being chased; and the unilateral QP becomes strictly convex, so its solution, and
+hence the active set, is unique.  On disordered particles those modes are many (a still
+column, N = 1e4, after 120 steps: 141 eigenvalues of the Jacobi-scaled A below 1e-3 on the
+active rows, the smallest 1e-5, against a largest of 3.2).  Measured (one thread): the
+still column (N = 1e4, steps 75-150) needs 42 velocity products per step instead of 366, and
+no position products instead of 226 (a step 7x faster); the ``hydrostatic`` tank to T = 50
+44.5 products per step instead of 74.9 (solve 16.6 s against 24.6 s) with the same pressure
+errors (filtered RMS 0.78 / 0.88 %, floor row 1.9 / 1.8 %); the dam break (N = 40, 80),
+its impact (N = 40), the perturbed tank and Taylor-Green (Re = 100) cost the same.  Regularising the total
+instead (the ``compliance``, as in SPOOK) moves the work into the position solve (still
+column: 1217 position products per step at 1e-2); regularising the Gauss-Newton position
+solves as well gains nothing (Levenberg-Marquardt: more outer iterations, and at 1e-2 the
+solve fails at step 1).
+
 The periodic mean mode.  (J^T 1)_i = sum_j grad_i sigma_j = 2 grad C_i, twice the gradient
 of the kernel sum (V = m / rho0; tests/test_shifting.py): zero on a lattice, so there the
 mean of sigma is out of reach and removing it is exact, but not on disordered particles,
@@ -68,8 +88,14 @@ and to a third on the Wendland C2 vortex (tests/test_hard_cases.py).
 On a lattice lam carries a checkerboard component, a null vector of J^T that exerts
 no force, so per-particle pressures are noisy.
 
+Preconditioning (``precond``): the equality solves use Jacobi-PCG, or the additive Schwarz
+preconditioner of :mod:`consph.schwarz` ("schwarz"; "auto", the default, builds it at the
+step's first solve that Jacobi has not finished in SCHWARZ_AFTER iterations).  The unilateral
+solves stay Jacobi-scaled MPRGP.
+
 References: those of :mod:`consph.constrained` (Ellero et al. 2007; Bodin et al. 2012;
-Andersen 1983; Adami et al. 2012; Lind et al. 2012).
+Andersen 1983; Adami et al. 2012; Lind et al. 2012), and Rockafellar, R.T. (1976), Monotone
+operators and the proximal point algorithm, SIAM J. Control Optim. 14, 877-898.
 """
 import time
 

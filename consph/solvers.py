@@ -25,9 +25,10 @@ mean is also projected out of rhs, iterates and preconditioned residuals.  The
 relative error eps lam / (A lam) ~ 1e-6 is removed by the Gauss-Newton outer
 iterations of consph.constrained, which recompute the true sigma.
 
-(a) equality constraints: Jacobi-preconditioned conjugate gradients (Hestenes &
-    Stiefel 1952), warm-started, stopped when max |b - A lam| <= tol_abs; a cold
-    start (x = 0) skips the product of the initial residual.
+(a) equality constraints: preconditioned conjugate gradients (Hestenes & Stiefel 1952),
+    Jacobi or the additive Schwarz preconditioner of :mod:`consph.schwarz`, warm-started,
+    stopped when max |b - A lam| <= tol_abs; a cold start (x = 0) skips the product of the
+    initial residual.
 (b) unilateral constraints (free surfaces): min 1/2 lam^T A lam - s^T lam, lam >= 0,
     whose KKT conditions are lam >= 0, s - A lam <= 0, lam_j (s - A lam)_j = 0.
     Fast path: MPRGP (Dostal & Schoberl 2005, Algorithm 3.1; Dostal 2009, Sec. 7),
