@@ -11,8 +11,10 @@ Two 2D scenes (cubic spline, h = 1.3 dx), N = 1e3, 1e4, 1e5 fluid particles:
   rows, MPRGP): the pressure field is global, the hard case for the iterations.
 
 For every scene and N, interleaved on the same state of the machine: ``--warmup``
-steps (numba compilation, first transients) then ``--steps`` timed steps of the
-constrained scheme, recording per step
+steps (default 40: numba compilation, and the flow's own development - on the first
+steps the box is still a lattice and needs almost no iterations, which understates the
+cost of a developed flow several-fold) then ``--steps`` timed steps of the constrained
+scheme, recording per step
 
 - step: the whole ``sim.step(dt)`` (wall time, ms)
 - RATES: one ``fluid_rates`` call with the constraint force (timed separately, ms)
@@ -22,16 +24,18 @@ constrained scheme, recording per step
 - GN, pos its, vel its: Gauss-Newton iterations, inner CG / MPRGP products of the
   position solves and of the velocity solve, per step
 
-and the WCSPH step of the same scene (c0 = 10 U, the cases' default), median of
-``--steps`` steps, so that "constrained / WCSPH" compares two figures taken side by side.
-Finally the growth exponents of solve time and iterations with N (least squares on
-log-log).  ``--precond jacobi,amg`` adds rows with the algebraic-multigrid
-preconditioner (optional extra ``amg``; consph.precond).
+and the WCSPH step of the same scene (c0 = 10 U, the cases' default): the mean of
+``--wsteps`` steps after ``--wwarmup``, neighbour rebuilds amortised, so that
+"constrained / WCSPH" compares two figures taken side by side.  Finally the growth
+exponents of solve time and iterations with N (least squares on log-log).
+``--precond`` and ``--proximal`` take comma lists (every pair is run): ``jacobi`` against
+``auto`` (the default, consph.schwarz), ``amg`` (optional extra; consph.precond);
+``--proximal 0,1e-3`` the velocity solve's proximal term (consph.projection).
 
 Usage::
 
-    python benchmarks/bench_constrained.py [--sizes 1e3,1e4,1e5] [--scenes box,column] [--steps 3]
-        [--tol 1e-4] [--precond jacobi]
+    python benchmarks/bench_constrained.py [--sizes 1e3,1e4,1e5] [--scenes box,column] [--steps 10]
+        [--warmup 40] [--tol 1e-4] [--precond auto] [--proximal 1e-3]
 """
 import argparse
 import statistics

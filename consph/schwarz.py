@@ -20,8 +20,12 @@ The preconditioner.  The constraint rows are binned on ``NGRIDS`` cell grids of
 every block B of every grid the dense principal submatrix A_BB is assembled from the
 pair gradients (A_jk = coef sum_i (1/m_i) grad_i sigma_j . grad_i sigma_k + eps delta_jk,
 accumulated particle by particle, so each i costs (rows of B it touches)^2) and
-Cholesky-factorised; M^-1 r = sum over grids and blocks of R_B^T A_BB^-1 R_B r, symmetric
-positive definite.  Jacobi is the special case of one grid of one-row blocks.
+Cholesky-factorised in double precision; M^-1 r = sum over grids and blocks of
+R_B^T A_BB^-1 R_B r, symmetric positive definite.  Jacobi is the special case of one grid of
+one-row blocks.  The factors are stored packed (lower triangles) in single precision: a
+preconditioner needs no more (measured: the application differs by 1e-7 relative, the
+iterations are unchanged), and at N = 1e5 an application then streams 14 MB instead of
+57 MB, which sets its speed out of cache.
 
 Every block is built and applied by one thread from its own rows (blocks of one grid are
 disjoint), in a fixed order, so the result is bit-identical for any number of threads.
@@ -74,14 +78,17 @@ def blocks(x, dx, box, block=BLOCK, ngrids=NGRIDS):
 
 
 @njit(cache=True, parallel=True)
-def _factor(bptr, brows, fptr, gptr, gidx, gvec, m, coef, eps, nmove, nth, fval):
-    """Cholesky factors (lower, row-major, n x n at fval[fptr[b]:]) of A_BB for every block b;
-    ``nth``: the number of threads (one scratch row each)."""
+def _factor(bptr, brows, fptr, gptr, gidx, gvec, m, coef, eps, nmove, nth, nmax, fval):
+    """Cholesky factors L of A_BB for every block b, the lower triangle packed by rows (entry (a, c),
+    c <= a, at fval[fptr[b] + a (a + 1) / 2 + c]), in single precision; assembled and factorised in
+    double.  ``nth``: the number of threads (one scratch each), ``nmax``: the largest block."""
     dim = gvec.shape[1]
     head = np.full((nth, nmove), -1, np.int64)
+    work = np.empty((nth, nmax, nmax))
     nblocks = bptr.size - 1
     for b in prange(nblocks):
-        hd = head[get_thread_id()]
+        tid = get_thread_id()
+        hd = head[tid]
         r0, n = bptr[b], bptr[b + 1] - bptr[b]
         ne = 0
         for a in range(n):
@@ -118,7 +125,7 @@ def _factor(bptr, brows, fptr, gptr, gidx, gvec, m, coef, eps, nmove, nth, fval)
                 e_next[e] = hd[i]
                 hd[i] = e
                 e += 1
-        A = fval[fptr[b]:fptr[b] + n * n].reshape((n, n))
+        A = work[tid]
         for a in range(n):
             for c in range(a + 1):
                 A[a, c] = 0.0
@@ -156,6 +163,10 @@ def _factor(bptr, brows, fptr, gptr, gidx, gvec, m, coef, eps, nmove, nth, fval)
                 for k in range(c):
                     s -= A[r, k] * A[c, k]
                 A[r, c] = s / A[c, c]
+        f0 = fptr[b]
+        for a in range(n):
+            for c in range(a + 1):
+                fval[f0 + a * (a + 1) // 2 + c] = A[a, c]
 
 
 @njit(cache=True, parallel=True)
@@ -165,18 +176,20 @@ def _apply(grid_ptr, bptr, brows, fptr, fval, r, w, z):
     nb = bptr.size - 1
     for b in prange(nb):
         r0, n = bptr[b], bptr[b + 1] - bptr[b]
-        L = fval[fptr[b]:fptr[b] + n * n].reshape((n, n))
+        f0 = fptr[b]
         y = w[r0:r0 + n]
-        for a in range(n):                       # L y = r_B
+        for a in range(n):                       # L y = r_B (row a of L is contiguous)
+            ra = f0 + a * (a + 1) // 2
             s = r[brows[r0 + a]]
             for k in range(a):
-                s -= L[a, k] * y[k]
-            y[a] = s / L[a, a]
-        for a in range(n - 1, -1, -1):           # L^T u = y
-            s = y[a]
-            for k in range(a + 1, n):
-                s -= L[k, a] * y[k]
-            y[a] = s / L[a, a]
+                s -= fval[ra + k] * y[k]
+            y[a] = s / fval[ra + a]
+        for a in range(n - 1, -1, -1):           # L^T u = y, by rows of L: u_a, then remove it from y_k, k < a
+            ra = f0 + a * (a + 1) // 2
+            y[a] /= fval[ra + a]
+            ya = y[a]
+            for k in range(a):
+                y[k] -= fval[ra + k] * ya
     for j in range(z.size):
         z[j] = 0.0
     for g in range(grid_ptr.size - 1):           # grid by grid: the blocks of one grid are disjoint
@@ -192,10 +205,10 @@ class Schwarz:
         self.grid_ptr, self.bptr, self.brows = blocks(x[:op.nf], dx, box, block, ngrids)
         sizes = np.diff(self.bptr)
         self.fptr = np.zeros(sizes.size + 1, np.int64)
-        np.cumsum(sizes * sizes, out=self.fptr[1:])
-        self.fval = np.zeros(int(self.fptr[-1]))          # the upper triangles stay zero
+        np.cumsum(sizes * (sizes + 1) // 2, out=self.fptr[1:])
+        self.fval = np.empty(int(self.fptr[-1]), np.float32)
         _factor(self.bptr, self.brows, self.fptr, op.gptr, op.gidx, op.gvec, op.m, op.coef, op.eps, op.nmove,
-                get_num_threads(), self.fval)
+                get_num_threads(), int(sizes.max()), self.fval)
         self._w = np.empty(self.brows.size)
         self.n = op.nf
 

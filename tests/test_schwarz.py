@@ -46,7 +46,8 @@ def test_apply_matches_the_dense_block_solves(rng, which):
     for b in range(pc.bptr.size - 1):
         rows = pc.brows[pc.bptr[b]:pc.bptr[b + 1]]
         ref[rows] += np.linalg.solve(A[rows][:, rows].toarray(), r[rows])
-    assert np.max(np.abs(pc.apply(r) - ref)) < 1e-10 * np.max(np.abs(ref))
+    err = np.max(np.abs(pc.apply(r) - ref)) / np.max(np.abs(ref))
+    assert err < 1e-5                                       # factors stored in single precision
     assert r @ pc.apply(r) > 0.0                             # positive definite
 
 
