@@ -296,7 +296,7 @@ def pair_gradients(nc, kernel, h, nl, rho0, dim):
     _pair_count(nc, h, kernel.support, nl.offsets, nl.dist, counts)
     gptr = np.zeros(nc + 1, dtype=np.int64)
     np.cumsum(counts, out=gptr[1:])
-    gidx = np.empty(int(gptr[-1]), dtype=np.int64)
+    gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep
     gvec = np.empty((int(gptr[-1]), dim))
     _pair_fill(nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, rho0,
                gptr, gidx, gvec)
