@@ -40,8 +40,10 @@ References
 import numpy as np
 from numba import get_num_threads, get_thread_id, njit, prange
 
-BLOCK = 6.0          # block edge, in particle spacings (measured above: 6 beats 3 and 5)
+BLOCK = 6.0          # block edge, in particle spacings
 NGRIDS = 2           # the block grids: unshifted and shifted by half a block
+# measured on the developed periodic box (N = 1e4, one thread, ms per step, setup included):
+# 2 grids of 4 / 5 / 6 / 8 dx blocks 172 / 157 / 152 / 180; one grid of 6 / 8 dx blocks 231 / 262
 
 
 def blocks(x, dx, box, block=BLOCK, ngrids=NGRIDS):

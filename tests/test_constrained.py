@@ -163,7 +163,8 @@ def test_unilateral_solvers_agree_and_satisfy_kkt(rng):
 @pytest.mark.parametrize("kw, name", [(dict(tol=0.0), "tol"), (dict(tol=0.5), "tol"), (dict(max_iter=0), "max_iter"),
                                       (dict(max_iter=2.5), "max_iter"), (dict(velocity="fast"), "velocity"),
                                       (dict(qp_solver="x"), "qp_solver"), (dict(cfl=0.0), "cfl"),
-                                      (dict(precond="ilu"), "precond"), (dict(compliance=-1.0), "compliance")])
+                                      (dict(precond="ilu"), "precond"), (dict(compliance=-1.0), "compliance"),
+                                      (dict(proximal=-1e-3), "proximal"), (dict(proximal=0.5), "proximal")])
 def test_bad_parameters_name_themselves(kw, name):
     with pytest.raises(ParameterError) as e:
         ConstrainedParams(**kw)
