@@ -33,7 +33,12 @@ iterations of consph.constrained, which recompute the true sigma.
     whose KKT conditions are lam >= 0, s - A lam <= 0, lam_j (s - A lam)_j = 0.
     Fast path: MPRGP (Dostal & Schoberl 2005, Algorithm 3.1; Dostal 2009, Sec. 7),
     matrix-free, on the Jacobi-scaled problem y = D^{1/2} lam (a positive diagonal
-    scaling keeps the bound lam >= 0 a bound).  Reference: OSQP (Stellato et al. 2020)
+    scaling keeps the bound lam >= 0 a bound).  Its expansion step is ABAR = 1.9 over the
+    power-iteration estimate of ||A~|| (the theory allows up to 2 / ||A~||), guarded: an
+    expansion that raises the cost is undone and the step halved.  Measured against 1.0: the
+    dam break (N = 40, T = 3.5) 138 products per step instead of 164, the hydrostatic tank
+    44 instead of 54; the guard never fired in 43 000 expansions (dam break N = 40, impact
+    N = 20, hydrostatic tank).  Reference: OSQP (Stellato et al. 2020)
     on the explicit sparse A, with solution polishing.
 
 Every reduction is serial (fixed order), the sweeps are parallel gathers, so the
@@ -59,6 +64,7 @@ from .constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
 from .schwarz import _apply as _schwarz_apply
 
 EPS_REL = 1e-6
+ABAR = 1.9             # MPRGP expansion step, x 1/||A~|| (see _mprgp)
 
 
 class Operator:
@@ -264,6 +270,8 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
     sy = np.empty(nf)
     tmp = np.empty((nmove, gvec.shape[1]))
     ly = np.empty(nf)
+    ysave = np.empty(nf)
+    gsave = np.empty(nf)
     for j in range(nf):
         S[j] = 1.0 / np.sqrt(diag[j])
         ly[j] = lo[j] / S[j]
@@ -282,7 +290,9 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         lmax = max(lmax, np.sqrt(_dot(Ap, Ap)))
         for j in range(nf):
             p[j] = Ap[j]
-    abar = 1.0 / lmax       # in (0, 2/||A~||] while the estimate is at least half the norm
+    # the expansion step: ABAR / ||A~||, within Dostal's (0, 2/||A~||] while the estimate is within
+    # 5 % of the norm; an expansion that raises the cost (a low estimate) is undone and abar halved
+    abar = ABAR / lmax
     nmv = npow
     _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
               sy, tmp, g, p)
@@ -330,14 +340,29 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
                     p[j] = (g[j] if y[j] > ly[j] else 0.0) - gam * p[j]
             else:
                 # expansion step: feasible half step, then a projected gradient step
+                f0 = 0.0
                 for j in range(nf):
                     y[j] = max(y[j] - af * p[j], ly[j])
                     g[j] -= af * Ap[j]
+                    f0 += y[j] * (g[j] - bt[j])          # 2 f(y) = y . (g - b~)
+                    ysave[j] = y[j]
+                    gsave[j] = g[j]
                 for j in range(nf):
                     y[j] = max(y[j] - abar * (g[j] if y[j] > ly[j] else 0.0), ly[j])
                 _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y,
                           ly, bt, sy, tmp, g, p)
                 nmv += 1
+                f1 = 0.0
+                for j in range(nf):
+                    f1 += y[j] * (g[j] - bt[j])
+                if f1 > f0 + 1e-12 * abs(f0):
+                    # longer than 2/||A~|| allows (the norm estimate was low): back to the half step,
+                    # and halve the step length for the rest of the solve
+                    abar *= 0.5
+                    for j in range(nf):
+                        y[j] = ysave[j]
+                        g[j] = gsave[j]
+                        p[j] = g[j] if y[j] > ly[j] else 0.0
         else:
             # proportioning step along the chopped gradient
             _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, beta, sy, tmp, Ap)
