@@ -88,10 +88,10 @@ class ConstrainedParams:
     compliance : relative regularisation eps / mean(diag A) of the velocity solve, on the total
         multiplier (see the module docstring), [0, 0.1]; default 1e-6 (= consph.solvers.EPS_REL)
     proximal : relative proximal regularisation eps_p / mean(diag A) of the velocity solve's
-        increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 1e-3 (see consph.projection: the
+        increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 3e-4 (see consph.projection: the
         proximal point method across steps; it leaves the near-null modes of J^T where lam^n had
-        them instead of chasing them: measured 1.7x fewer products per step on the hydrostatic tank,
-        7x on the N = 1e4 still column, the same on the dam break and the perturbed tank)
+        them instead of chasing them).  1e-3 is faster on still water (the hydrostatic tank 41
+        products per step against 47) but leaves the perturbed tank 10 times more kinetic energy
     precond : the equality solves' preconditioner: "auto" (default: Jacobi, and the additive
         Schwarz preconditioner of consph.schwarz from a solve's SCHWARZ_AFTER-th iteration on),
         "schwarz", "jacobi" or "amg" (smoothed aggregation on the explicit A, optional extra
@@ -121,7 +121,7 @@ class ConstrainedParams:
     warm_start: bool = True
     surface_deficit: float | None = None
     compliance: float = 1e-6
-    proximal: float = 1e-3
+    proximal: float = 3e-4
     precond: str = "auto"
     av_speed: float | None = None
 

@@ -48,7 +48,7 @@ Sec. 4): eps lam stays below the solve tolerance up to compliance ~ 1e-3, and at
 Gauss-Newton iterations.  :mod:`consph.pressure_filter` reports the pressure the fluid
 feels (null mode removed).
 
-The proximal term (``proximal`` eps_p, default 1e-3 of mean(diag A)): the velocity solve
+The proximal term (``proximal`` eps_p, default 3e-4 of mean(diag A)): the velocity solve
 regularises its increment, (A + eps_p I) dlam = rhs, i.e. it minimises
 1/2 dlam A dlam - rhs dlam + eps_p/2 |dlam|^2 over the step: one proximal-point iteration
 (Rockafellar 1976) per time step, warm-started from lam^n, so over steps lam converges to
@@ -57,12 +57,19 @@ modes of J^T (a << eps_p, patterns of lam that exert almost no force) keep what 
 instead of being chased; and the unilateral QP becomes strictly convex, so its solution, and
 hence the active set, is unique.  On disordered particles those modes are many (a still
 column, N = 1e4, after 120 steps: 141 eigenvalues of the Jacobi-scaled A below 1e-3 on the
-active rows, the smallest 1e-5, against a largest of 3.2).  Measured (one thread): the
-still column (N = 1e4, steps 75-150) needs 42 velocity products per step instead of 366, and
-no position products instead of 226 (a step 7x faster); the ``hydrostatic`` tank to T = 50
-44.5 products per step instead of 74.9 (solve 16.6 s against 24.6 s) with the same pressure
-errors (filtered RMS 0.78 / 0.88 %, floor row 1.9 / 1.8 %); the dam break (N = 40, 80),
-its impact (N = 40), the perturbed tank and Taylor-Green (Re = 100) cost the same.  Regularising the total
+active rows, the smallest 1e-5, against a largest of 3.2).  Measured (one thread), eps_p
+1e-3 / 1e-4 / 0: the still column (N = 1e4, steps 75-150, before the guarded MPRGP step of
+consph.solvers) 53 / 282 / 592 products per step; eps_p 1e-3 / 3e-4 / 1e-4 / 0: the
+``hydrostatic`` tank to T = 50 41 / 47 / 58 / 75 (the last before the MPRGP step) with the
+same pressure errors (filtered RMS 0.77 / 0.78 / 0.86 / 0.88 %, floor row 1.9 / 2.0 / 2.2 /
+1.8 %); the dam break (N = 40, 80), its impact (N = 40) and Taylor-Green (Re = 100) cost the
+same.  The price of 1e-3: the perturbed tank (``still-water-perturbed``, T = 50) keeps
+E_kin / E_pot = 2.4e-6 - 6.4e-6 (three runs) against 6.7e-7 at 3e-4, 4.0e-7 at 1e-4 and
+4.4e-7 at 0 (WCSPH 3.7e-6): one proximal iteration per step converges the multipliers, and
+damps the disturbance, more slowly.  At 1e-4 the shifted Taylor-Green vortex of
+tests/test_hard_cases.py (N = 16, t = 0.5) paired two particles (nearest-neighbour 1st
+percentile 0.015 dx; 0.20 - 0.42 dx at 0, 1e-5, 3e-4, 1e-3): that measure is chaotic.
+Hence the default 3e-4.  Regularising the total
 instead (the ``compliance``, as in SPOOK) moves the work into the position solve (still
 column: 1217 position products per step at 1e-2); regularising the Gauss-Newton position
 solves as well gains nothing (Levenberg-Marquardt: more outer iterations, and at 1e-2 the

@@ -43,7 +43,7 @@ class CaseParams:
     qp_solver: str = "auto"
     precond: str = "auto"
     compliance: float = 1e-6
-    proximal: float = 1e-3
+    proximal: float = 3e-4
 
     def __post_init__(self):
         get_kernel(self.kernel)
