@@ -92,10 +92,6 @@ class ConstrainedParams:
         proximal point method across steps; it leaves the near-null modes of J^T where lam^n had
         them instead of chasing them).  1e-3 is faster on still water (the hydrostatic tank 41
         products per step against 47) but leaves the perturbed tank 10 times more kinetic energy
-    proximal_position : the same for the unilateral (free-surface) position QP's increment,
-        [0, 0.1]; default 1e-3 (the equality position solves keep consph.solvers.EPS_REL): measured
-        on the still column (N = 1e4, steps 40-120) 88 products per step instead of 192, the
-        worst step 644 instead of 2801
     precond : the equality solves' preconditioner: "auto" (default: Jacobi, and the additive
         Schwarz preconditioner of consph.schwarz from a solve's SCHWARZ_AFTER-th iteration on),
         "schwarz", "jacobi" or "amg" (smoothed aggregation on the explicit A, optional extra
@@ -126,7 +122,6 @@ class ConstrainedParams:
     surface_deficit: float | None = None
     compliance: float = 1e-6
     proximal: float = 3e-4
-    proximal_position: float = 1e-3
     precond: str = "auto"
     av_speed: float | None = None
 
@@ -150,7 +145,6 @@ class ConstrainedParams:
             raise ParameterError("unilateral", self.unilateral, "None, True or False")
         check_range("compliance", self.compliance, 0.0, 0.1)
         check_range("proximal", self.proximal, 0.0, 0.1)
-        check_range("proximal_position", self.proximal_position, 0.0, 0.1)
         if self.av_speed is not None:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)
         if self.precond not in PRECONDITIONERS:
@@ -313,7 +307,7 @@ class Constrained(Projections):
         prm = self.params
         return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
                 "kernel": self.scene.kernel.name, "skin": prm.skin, "tol": prm.tol, "max_iter": prm.max_iter,
-                "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal, "proximal_position": prm.proximal_position, "precond": prm.precond, "unilateral": self.unilateral, "periodic_projection": self.project,
+                "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal, "precond": prm.precond, "unilateral": self.unilateral, "periodic_projection": self.project,
                 "terms": [type(t).__name__ for t in self.scene.terms],
                 "av_speed": None if self._av is None else float(self._av[1]),
                 "terms_not_applied": ["DensityDiffusion"] if self.scene.has(DensityDiffusion) else []}
@@ -345,7 +339,7 @@ class Constrained(Projections):
 def make_constrained(scene, p):
     """The constrained scheme from case parameters ``p`` (consph.cases.base.CaseParams)."""
     kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref)
-    for name in ("max_iter", "velocity", "qp_solver", "precond", "compliance", "proximal", "proximal_position"):
+    for name in ("max_iter", "velocity", "qp_solver", "precond", "compliance", "proximal"):
         if hasattr(p, name):
             kw[name] = getattr(p, name)
     return Constrained(scene, ConstrainedParams(**kw))

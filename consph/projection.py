@@ -284,10 +284,7 @@ class Projections:
                 raise RunFailed("constraint solve", self.n_steps + 1, self.t + dt, int(np.argmax(np.abs(sigma))),
                                 f"max residual {res:.3g} > tol {prm.tol:g} after {k} Gauss-Newton iterations "
                                 f"({its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
-            # the unilateral QP carries a proximal term on its increment (proximal_position); the
-            # equality Gauss-Newton solves do not (measured on the periodic box: no gain, 2.7 Gauss-Newton
-            # iterations per step instead of 2.1 at 1e-3, failure at step 1 at 1e-2)
-            op = self._operator(nl, coef, prm.proximal_position if self.unilateral else EPS_REL)
+            op = self._operator(nl, coef)
             if self.unilateral:
                 tot = lam + self._dlam
                 svec = sigma + op.matvec(tot)             # sigma without the total position multiplier

@@ -20,7 +20,7 @@ class CaseParams:
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
-    max_iter, velocity, qp_solver, precond, compliance, proximal, proximal_position: constrained scheme
+    max_iter, velocity, qp_solver, precond, compliance, proximal: constrained scheme
         (consph.constrained.ConstrainedParams validates them)
     """
     kernel: str = "cubic_spline"
@@ -44,7 +44,6 @@ class CaseParams:
     precond: str = "auto"
     compliance: float = 1e-6
     proximal: float = 3e-4
-    proximal_position: float = 1e-3
 
     def __post_init__(self):
         get_kernel(self.kernel)
