@@ -172,7 +172,7 @@ def _factor(bptr, brows, fptr, gptr, gidx, gvec, m, coef, eps, nmove, nth, nmax,
 
 
 @njit(cache=True, parallel=True)
-def _apply(grid_ptr, bptr, brows, fptr, fval, r, w, z):
+def _apply(grid_ptr, bptr, brows, fptr, fval, w, r, z):
     """z = sum over grids and blocks of R_B^T (L L^T)^-1 R_B r; ``w`` is scratch (brows.size,):
     each block's rows are gathered into its contiguous slice w[bptr[b]:bptr[b+1]] and solved there."""
     nb = bptr.size - 1
@@ -211,14 +211,13 @@ class Schwarz:
         self.fval = np.empty(int(self.fptr[-1]), np.float32)
         _factor(self.bptr, self.brows, self.fptr, op.gptr, op.gidx, op.gvec, op.m, op.coef, op.eps, op.nmove,
                 get_num_threads(), int(sizes.max()), self.fval)
-        self._w = np.empty(self.brows.size)
-        self.n = op.nf
+        self._w = np.empty(self.brows.size)     # scratch of the application
 
     def args(self):
-        return self.grid_ptr, self.bptr, self.brows, self.fptr, self.fval
+        return self.grid_ptr, self.bptr, self.brows, self.fptr, self.fval, self._w
 
     def apply(self, r):
         z = np.empty_like(r)
-        _apply(*self.args(), np.asarray(r, np.float64), self._w, z)
+        _apply(*self.args(), np.asarray(r, np.float64), z)
         return z
 

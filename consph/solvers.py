@@ -150,20 +150,19 @@ def _amax(a):
 
 
 @njit(cache=True)
-def _precondition(r, diag, sw, w, z):
+def _precondition(r, diag, sw, z):
     """z = M^-1 r: Jacobi (``sw`` None) or additive Schwarz (``sw`` = consph.schwarz.Schwarz.args())."""
     if sw is None:
         for j in range(r.size):
             z[j] = r[j] / diag[j]
     else:
-        _schwarz_apply(sw[0], sw[1], sw[2], sw[3], sw[4], r, w, z)
+        _schwarz_apply(sw[0], sw[1], sw[2], sw[3], sw[4], sw[5], r, z)
 
 
 @njit(cache=True)
 def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
          b, x, diag, tol, maxit, sw):
     """PCG on A x = b in place on ``x`` (Jacobi, or Schwarz ``sw``); returns (iterations, max |b - A x|)."""
-    w = np.empty(0) if sw is None else np.empty(sw[2].size)
     tmp = np.empty((nmove, gvec.shape[1]))
     r = np.empty(nf)
     z = np.empty(nf)
@@ -182,7 +181,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
     res = _amax(r)
     if res <= tol:
         return 0, res
-    _precondition(r, diag, sw, w, z)
+    _precondition(r, diag, sw, z)
     if project:
         _remove_mean(z)
     for j in range(nf):
@@ -202,7 +201,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
         res = _amax(r)
         if res <= tol:
             break
-        _precondition(r, diag, sw, w, z)
+        _precondition(r, diag, sw, z)
         if project:
             _remove_mean(z)
         rz_new = _dot(r, z)
