@@ -40,7 +40,7 @@ SUBDIR = "checkpoints"
 # attributes a step reads (restored exactly); per scheme name (sim.name)
 STATE = {
     "wcsph": ("x", "v", "rho", "p", "f", "drho", "vg", "t", "n_steps"),
-    "constrained": ("x", "v", "rho", "p", "f", "lam", "vg", "_dlam_prev", "_mprgp_cache", "_lo", "t", "n_steps",
+    "constrained": ("x", "v", "rho", "p", "f", "lam", "vg", "_dlam_prev", "_mprgp_cache", "_power", "_lo", "t", "n_steps",
                     "stats", "last"),
 }
 # arrays rebuilt identically from the scene; saved only to check a restart builds the same particles in the same order

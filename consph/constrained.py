@@ -61,6 +61,7 @@ from .integrate import correct, max_norm, predict
 from .neighbours import VerletList
 from .precond import AMGCache
 from .projection import Projections
+from .solvers import power_start
 from .rates import declared_terms, ramp_body, fluid_rates, viscous_eigenvalue
 from .scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Shifting, Walls
 from .shifting import shift
@@ -75,7 +76,14 @@ class ConstrainedParams:
     """Scheme parameters.
 
     cfl : flow Courant number in (0, 1]          dt : forced time step (s) or None (adaptive)
-    tol : max |sigma| after the solve, [1e-12, 0.1]
+    tol : max |sigma| after the solve, [1e-12, 0.1]; default 1e-3, from the speed-against-error study
+        (validation/README.md, session 5; one thread, tol 1e-4 / 1e-3 / 1e-2): the dam-break front
+        (N = 40, 80) 7.5 / 6.3 / 7.5 % and 9.6 / 8.8 / 8.2 % against Koshizuka & Oka, within its
+        run-to-run spread; the impact (N = 40) peak P 1.52 / 1.26 / 5.98, RMS 0.288 / 0.287 / 0.308;
+        the hydrostatic tank filtered RMS 0.78 / 0.58 / 5.98 %, E_kin / E_pot 4.7e-7 / 9.6e-7 / 8.6e-5;
+        the perturbed tank E_kin / E_pot 6.7e-7 / 1.3e-6 / 1.9e-5; the solve 2.1 - 2.7 times cheaper at
+        1e-3 than at 1e-4 (products per step: dam break N = 80 255 -> 125, hydrostatic 47 -> 15).
+        1e-2 spoils the still tanks and the impact.  Taylor-Green sets its own (consph.cases.taylorgreen)
     max_iter : Gauss-Newton iteration limit, 1 .. 1000
     cg_max_iter : inner CG / MPRGP iteration limit, 1 .. 10^6
     rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
@@ -110,7 +118,7 @@ class ConstrainedParams:
     """
     cfl: float = 0.25
     dt: float | None = None
-    tol: float = 1e-4
+    tol: float = 1e-3
     max_iter: int = 20
     cg_max_iter: int = 5000
     rho_err_bound: float = 0.1
@@ -203,6 +211,7 @@ class Constrained(Projections):
         self._tmp = np.zeros((nf, scene.dim))
         self._dlam_prev = np.zeros(nc)
         self._mprgp_cache = {}
+        self._power = power_start(nc)           # MPRGP's power-iteration vector, continued across solves
         self._lo = np.zeros(nc)                 # lower bounds of the multipliers (unilateral: 0 or -inf)
         self._amg = AMGCache() if params.precond == "amg" else None
         self._sw = None
@@ -333,7 +342,8 @@ class Constrained(Projections):
         n = max(self.n_steps, 1)
         st = self.stats
         return {"constraint_solver": dict(st, gn_iters_per_step=st["gn_iters"] / n, cg_iters_per_step=st["cg_iters"] / n,
-                                          vel_iters_per_step=st["vel_iters"] / n)}
+                                          vel_iters_per_step=st["vel_iters"] / n,
+                                          mprgp_expansions_undone=self._mprgp_cache.get("undone", 0))}
 
 
 def make_constrained(scene, p):

@@ -359,19 +359,23 @@ def minv_jt_pairs(nmove, nc, gptr, gidx, gvec, m, lam, out):
 
 @njit(cache=True, parallel=True)
 def j_pairs(nc, nmove, gptr, gidx, gvec, m, u, out):
-    """out[j] = (J u)_j = sum_k m_k G_jk . (u_j - u_k), u_k = 0 for k >= nmove; :func:`j_u` from the pairs."""
+    """out[j] = (J u)_j = sum_k m_k G_jk . (u_j - u_k); :func:`j_u` from the pairs.
+
+    ``u`` (n, dim): u_k = 0 for k >= n, so (nmove, dim) holds the walls still and (N, dim)
+    carries the wall rows' velocities (moving walls)."""
     dim = gvec.shape[1]
+    nu = u.shape[0]
     for j in prange(nc):
-        u0 = u[j, 0] if j < nmove else 0.0
-        u1 = u[j, 1] if (dim > 1 and j < nmove) else 0.0
-        u2 = u[j, 2] if (dim > 2 and j < nmove) else 0.0
+        u0 = u[j, 0] if j < nu else 0.0
+        u1 = u[j, 1] if (dim > 1 and j < nu) else 0.0
+        u2 = u[j, 2] if (dim > 2 and j < nu) else 0.0
         s = 0.0
         for q in range(gptr[j], gptr[j + 1]):
             k = gidx[q]
             d0 = u0
             d1 = u1
             d2 = u2
-            if k < nmove:
+            if k < nu:
                 d0 -= u[k, 0]
                 if dim > 1:
                     d1 -= u[k, 1]

@@ -109,7 +109,7 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from .constraints import density, j_u, minv_jt_pairs
+from .constraints import density, j_pairs, j_u, minv_jt_pairs
 from .errors import RunFailed
 from .precond import active_set_qp
 from .precond import pcg as amg_pcg
@@ -172,8 +172,12 @@ class Projections:
         return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project, nc=self.nc,
                         eps_rel=eps_rel)
 
-    def _qp(self, op, svec, x, tol):
-        """Bound-constrained QP min 1/2 x A x - s x, x >= 0, in place on x; returns iterations."""
+    def _qp(self, op, r, x0, tol):
+        """Bound-constrained QP min 1/2 x A x - s x, x >= lo, s = r + A x0, from x0: (x - x0, iterations).
+
+        In the increment d = x - x0 it reads min 1/2 d A d - r d, d >= lo - x0, which MPRGP
+        solves from d = 0 without the two products of A x0 and of the first gradient.
+        """
         solver = self.params.qp_solver
         if solver == "auto":
             solver = "osqp" if self.nc <= OSQP_MAX_N else "mprgp"
@@ -182,18 +186,20 @@ class Projections:
             nl = self.neighbours.nl
             from .constraints import jacobian
             J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim, self.nc)
-            sol, info = osqp_solve(op.explicit(J), svec, x0=x, eps=min(1e-10, 1e-3 * tol), lo=self._lo)
-            x[:] = sol
-            return int(info.iter)
+            sol, info = osqp_solve(op.explicit(J), r + op.matvec(x0), x0=x0, eps=min(1e-10, 1e-3 * tol), lo=self._lo)
+            return sol - x0, int(info.iter)
         if self._amg is not None:
-            it, _ = active_set_qp(op, svec, x, self._lo, tol, self.params.cg_max_iter, self._amg_for(op), mprgp,
-                                  self._mprgp_cache)
-            return it
+            x = x0.copy()
+            it, _ = active_set_qp(op, r + op.matvec(x0), x, self._lo, tol, self.params.cg_max_iter, self._amg_for(op),
+                                  mprgp, self._mprgp_cache)
+            return x - x0, it
         # Jacobi-scaled MPRGP also with precond="schwarz": Schwarz in face (z = R_F M^-1 R_F g in the
         # conjugate-gradient steps) was measured slower on the still column (N = 1e4, a velocity QP:
         # 53 products against 37; 60 with blocks of the warm start's free rows only)
-        it, _ = mprgp(op, svec, x, tol, self.params.cg_max_iter, cache=self._mprgp_cache, lo=self._lo)
-        return it
+        d = np.zeros(self.nc)
+        it, _ = mprgp(op, r, d, tol, self.params.cg_max_iter, cache=self._mprgp_cache, lo=self._lo - x0,
+                      power=self._power)
+        return d, it
 
     def _amg_for(self, op):
         return self._amg.get(op, self.scene, self.neighbours.nl, self.m, self.rho0)
@@ -286,11 +292,9 @@ class Projections:
                                 f"({its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
             op = self._operator(nl, coef)
             if self.unilateral:
-                tot = lam + self._dlam
-                svec = sigma + op.matvec(tot)             # sigma without the total position multiplier
-                mu = tot.copy()
-                its += self._qp(op, svec, mu, tol_in)
-                d = mu - tot
+                # the total position multiplier lam + dlam + d >= 0: min 1/2 d A d - sigma d
+                d, it = self._qp(op, sigma, lam + self._dlam, tol_in)
+                its += it
             else:
                 d = self._dlam_prev.copy() if (k == 0 and prm.warm_start) else np.zeros(nc)
                 its += self._cg(op, sigma, d, tol_in)
@@ -319,22 +323,24 @@ class Projections:
         nl = self.neighbours.nl
         coef = 0.5 * dt * dt
         jv = np.empty(nc)
-        j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-            self.m, self.rho0, self.v, jv)
-        rhs = 0.5 * dt * jv
-        if not self.unilateral and np.abs(rhs).max() <= VEL_FRACTION * prm.tol:
-            return 0                                   # already divergence-free to tolerance
         # (A + (eps_c + eps_p) I) dlam = rhs - eps_c lam^n: compliance eps_c on the total (Bodin et al.
         # 2012, Sec. 4), proximal eps_p on the increment (Rockafellar 1976; see the module docstring)
-        op = self._operator(nl, coef, prm.compliance + prm.proximal)
+        if self.unilateral:
+            op = self._operator(nl, coef, prm.compliance + prm.proximal)
+            j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, self.v, jv)      # J v from the pair gradients
+        else:
+            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+                self.m, self.rho0, self.v, jv)
+            if 0.5 * dt * np.abs(jv).max() <= VEL_FRACTION * prm.tol:
+                return 0                               # already divergence-free to tolerance: no operator
+            op = self._operator(nl, coef, prm.compliance + prm.proximal)
+        rhs = 0.5 * dt * jv
         eps_c = op.eps * prm.compliance / (prm.compliance + prm.proximal) if op.eps > 0.0 else 0.0
         if self.unilateral:
-            x0 = self.lam[:nc].copy()
+            x0 = self.lam[:nc]
             gap = np.where(self._lo == 0.0, np.minimum(sigma, 0.0), 0.0)   # equality rows: J v'' = 0
-            svec = rhs + 0.5 * gap + op.matvec(x0) - eps_c * x0
-            x = x0.copy()
-            it = self._qp(op, svec, x, VEL_FRACTION * prm.tol)
-            x -= x0
+            # the total lam^n + x >= 0: min 1/2 x A x - (rhs + gap / 2 - eps_c lam^n) x
+            x, it = self._qp(op, rhs + 0.5 * gap - eps_c * x0, x0, VEL_FRACTION * prm.tol)
         else:
             # cold start: warm-starting from the previous step's increment doubled the iterations
             # (periodic box, N = 1e4: 64 against 32 per step)

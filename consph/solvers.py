@@ -65,6 +65,8 @@ from .schwarz import _apply as _schwarz_apply
 
 EPS_REL = 1e-6
 ABAR = 1.9             # MPRGP expansion step, x 1/||A~|| (see _mprgp)
+NPOW_WARM = 1          # power steps of a solve that continues the previous solve's power vector (see mprgp)
+NPOW_COLD = 5          # ... that has the previous norm estimate but starts the vector afresh
 
 
 class Operator:
@@ -248,15 +250,16 @@ def _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
 
 @njit(cache=True)
 def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
-           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo):
+           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
     Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
     gradient of the unscaled problem satisfies max |g^P| <= tol.  Returns
-    (matrix-vector products, max |g^P|, the estimate of ||A~||).  ``lo``: lower bounds
-    (0 for a unilateral row, -inf for an equality row, which MPRGP then treats as free).  ``lmax_hint`` > 0 (an
-    earlier estimate for a nearby configuration) shortens the power iteration from 30 to 5
-    steps; the larger of the two estimates is used.
+    (matrix-vector products, max |g^P|, the estimate of ||A~||, guarded expansions undone).  ``lo``: lower bounds
+    (0 for a unilateral row, -inf for an equality row, which MPRGP then treats as free).  ``pw`` (nf,):
+    the power-iteration vector, in and out, iterated ``npow`` times: ``lmax_hint`` > 0 (an earlier
+    estimate for a nearby configuration) allows a short iteration, and the larger of the two
+    estimates is used.
     """
     S = np.empty(nf)
     y = np.empty(nf)
@@ -276,11 +279,10 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         ly[j] = lo[j] / S[j]
         y[j] = max(x[j] / S[j], ly[j])
         bt[j] = S[j] * s[j]
-    # ||A~|| by power iteration from a fixed start (diag A~ = 1, so ||A~|| >= 1)
+    # ||A~|| by power iteration (diag A~ = 1, so ||A~|| >= 1), continued from the previous solve's vector
     for j in range(nf):
-        p[j] = 1.0 + 0.5 * np.sin(1.0 + 7.3 * j)
+        p[j] = pw[j]
     lmax = max(1.0, lmax_hint)
-    npow = 5 if lmax_hint > 0.0 else 30
     for _ in range(npow):
         nrm = np.sqrt(_dot(p, p))
         for j in range(nf):
@@ -289,13 +291,28 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         lmax = max(lmax, np.sqrt(_dot(Ap, Ap)))
         for j in range(nf):
             p[j] = Ap[j]
+    nrm = np.sqrt(_dot(p, p))
+    for j in range(nf):
+        pw[j] = p[j] / nrm
     # the expansion step: ABAR / ||A~||, within Dostal's (0, 2/||A~||] while the estimate is within
     # 5 % of the norm; an expansion that raises the cost (a low estimate) is undone and abar halved
     abar = ABAR / lmax
+    nhalf = 0
     nmv = npow
-    _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
-              sy, tmp, g, p)
-    nmv += 1
+    zero = True
+    for j in range(nf):
+        if y[j] != 0.0:
+            zero = False
+            break
+    if zero:
+        # a start from zero (the increment form of consph.projection): g = -b~, no product
+        for j in range(nf):
+            g[j] = -bt[j]
+            p[j] = g[j] if y[j] > ly[j] else 0.0
+    else:
+        _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
+                  sy, tmp, g, p)
+        nmv += 1
     res = 0.0
     while True:
         # free gradient phi, chopped gradient beta, proportioning test, residual
@@ -358,6 +375,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
                     # longer than 2/||A~|| allows (the norm estimate was low): back to the half step,
                     # and halve the step length for the rest of the solve
                     abar *= 0.5
+                    nhalf += 1
                     for j in range(nf):
                         y[j] = ysave[j]
                         g[j] = gsave[j]
@@ -377,23 +395,36 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
                 p[j] = g[j] if y[j] > ly[j] else 0.0
     for j in range(nf):
         x[j] = S[j] * y[j]
-    return nmv, res, lmax
+    return nmv, res, lmax, nhalf
 
 
-def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None):
+def power_start(n):
+    """The fixed start vector of MPRGP's power iteration, (n,)."""
+    return 1.0 + 0.5 * np.sin(1.0 + 7.3 * np.arange(n))
+
+
+def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None, power=None):
     """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|).
 
     ``cache``: a dict kept by the caller across solves; it carries the norm estimate of
-    the Jacobi-scaled operator (which does not depend on dt) from one solve to the next.
+    the Jacobi-scaled operator (which does not depend on dt) from one solve to the next, and
+    counts in "undone" the expansion steps the guard undid.
+    ``power`` (nf,): the power-iteration vector kept by the caller across solves (in and out;
+    with a norm in ``cache`` a solve continues it for NPOW_WARM steps); None: a fresh one.
     """
     if op.project:
         raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
     hint = 0.0 if cache is None else cache.get("lmax", 0.0)
+    npow = NPOW_WARM if hint > 0.0 else 30
+    if power is None or power.shape != (op.nf,):
+        power = power_start(op.nf)
+        npow = NPOW_COLD if hint > 0.0 else 30
     lo = np.zeros(op.nf) if lo is None else np.asarray(lo, np.float64)
-    nmv, res, lmax = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
-                            float(gamma), float(hint), lo)
+    nmv, res, lmax, nhalf = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
+                                   float(gamma), float(hint), lo, power, npow)
     if cache is not None:
         cache["lmax"] = 0.99 * lmax        # decays: a shrinking norm is followed too
+        cache["undone"] = cache.get("undone", 0) + nhalf    # expansions the guard undid (a low norm estimate)
     return int(nmv), float(res)
 
 

@@ -107,6 +107,6 @@ def test_constrained_dam_break_stays_inside_tank(tmp_path):
     d = np.load(os.path.join(out, "final.npz"))
     x = d["x"][d["kind"] == 0]
     assert x[:, 0].min() > 0.0 and x[:, 0].max() < 4 * 0.146 and x[:, 1].min() > 0.0
-    assert m["constraint_solver"]["max_residual"] <= 1e-4 and m["n_steps"] > 10
+    assert m["constraint_solver"]["max_residual"] <= m["params"]["tol"] and m["n_steps"] > 10
     steps = list(csv.DictReader(open(os.path.join(out, "steps.csv"))))
-    assert len(steps) == m["n_steps"] and all(float(r["residual_after"]) <= 1e-4 for r in steps)
+    assert len(steps) == m["n_steps"] and all(float(r["residual_after"]) <= m["params"]["tol"] for r in steps)

@@ -16,7 +16,7 @@ class CaseParams:
     c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)
     alpha: Monaghan artificial viscosity
     delta: delta-SPH coefficient   diffusion: its form (molteni, antuono)
-    tol: constraint tolerance on max |sigma|
+    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3, see consph.constrained)
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
@@ -32,7 +32,7 @@ class CaseParams:
     alpha: float = 0.0
     delta: float = 0.0
     diffusion: str = "molteni"
-    tol: float = 1e-4
+    tol: float = 1e-3
     shifting: bool = False
     seed: int = 0
     dt: float | None = None

@@ -115,7 +115,7 @@ class TaylorGreenParams(CaseParams):
     (consph.shifting): "global" (default here), D = A h U dt, or "local" (Lind et al. 2012),
     D = A h |v_a| dt, which vanishes at the stagnation points.  A = 6 (default here), the top
     of Lind et al.'s range, gave the smallest errors at N = 50 (module docstring table).
-    tol: the constrained scheme's density tolerance, 1e-2 here (1e-4 elsewhere).  Measured at
+    tol: the constrained scheme's density tolerance, 1e-2 here (1e-3 elsewhere).  Measured at
     N = 50, Re = 100, t = 2 (global shifting A = 6, one thread, a loaded machine): tol 1e-4
     decay-rate error 3.1 %, L1 5.2 %, 74 s; 1e-3 3.1 %, 5.0 %, 30 s; 1e-2 0.9 %, 3.6 %, 15 s;
     3e-2 1.7 %, 4.9 %, 6.7 s; 1e-1 stopped by the density bound (0.1) at t = 0.13.  The error is
