@@ -30,12 +30,13 @@ and the WCSPH step of the same scene (c0 = 10 U, the cases' default): the mean o
 exponents of solve time and iterations with N (least squares on log-log).
 ``--precond`` and ``--proximal`` take comma lists (every pair is run): ``jacobi`` against
 ``auto`` (the default, consph.schwarz), ``amg`` (optional extra; consph.precond);
-``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.projection; default 1e-4).
+``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.projection).  ``--tol`` and
+``--proximal`` default to ConstrainedParams' defaults (1e-3, 3e-4).
 
 Usage::
 
     python benchmarks/bench_constrained.py [--sizes 1e3,1e4,1e5] [--scenes box,column] [--steps 10]
-        [--warmup 40] [--tol 1e-4] [--precond auto] [--proximal 1e-4]
+        [--warmup 40] [--tol 1e-3] [--precond auto] [--proximal 3e-4]
 """
 import argparse
 import statistics
@@ -50,6 +51,8 @@ from consph.constrained import Constrained, ConstrainedParams
 from consph.constraints import jacobian
 from consph.particles import lattice
 from consph.wcsph import WCSPH, WCSPHParams
+
+DEFAULTS = ConstrainedParams()
 
 
 def box_scene(N, jitter=0.05):
@@ -130,12 +133,12 @@ def main(argv=None):
     ap.add_argument("--sizes", default="1e3,1e4,1e5")
     ap.add_argument("--scenes", default="box,column")
     ap.add_argument("--steps", type=int, default=10)
-    ap.add_argument("--warmup", type=int, default=20)
+    ap.add_argument("--warmup", type=int, default=40)
     ap.add_argument("--wwarmup", type=int, default=5, help="WCSPH warm-up steps (its cost per step does not "
                     "depend on the flow's state; the jittered box fails WCSPH's density bound after ~80 steps)")
     ap.add_argument("--wsteps", type=int, default=40, help="timed WCSPH steps (mean: neighbour rebuilds amortised)")
-    ap.add_argument("--proximal", default="3e-4", help="comma list of ConstrainedParams.proximal values")
-    ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--proximal", default=repr(DEFAULTS.proximal), help="comma list of ConstrainedParams.proximal values")
+    ap.add_argument("--tol", type=float, default=DEFAULTS.tol)
     ap.add_argument("--precond", default="auto")
     a = ap.parse_args(argv)
     sizes = [int(float(v)) for v in a.sizes.split(",")]

@@ -341,6 +341,7 @@ class Projections:
             gap = np.where(self._lo == 0.0, np.minimum(sigma, 0.0), 0.0)   # equality rows: J v'' = 0
             # the total lam^n + x >= 0: min 1/2 x A x - (rhs + gap / 2 - eps_c lam^n) x
             x, it = self._qp(op, rhs + 0.5 * gap - eps_c * x0, x0, VEL_FRACTION * prm.tol)
+            x = np.maximum(x0 + x, self._lo) - x0      # the increment form rounds at the bound: lam >= 0 exactly
         else:
             # cold start: warm-starting from the previous step's increment doubled the iterations
             # (periodic box, N = 1e4: 64 against 32 per step)
