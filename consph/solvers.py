@@ -38,7 +38,12 @@ iterations of consph.constrained, which recompute the true sigma.
     expansion that raises the cost is undone and the step halved.  Measured against 1.0: the
     dam break (N = 40, T = 3.5) 138 products per step instead of 164, the hydrostatic tank
     44 instead of 54; the guard never fired in 43 000 expansions (dam break N = 40, impact
-    N = 20, hydrostatic tank).  Reference: OSQP (Stellato et al. 2020)
+    N = 20, hydrostatic tank; metrics.json counts it, ``mprgp_expansions_undone``).  The
+    callers (consph.projection) pose the QP in the increment from their warm start, so MPRGP
+    starts from zero and needs no product for its first gradient, and the norm estimate
+    continues the previous solve's power vector (NPOW_WARM = 1 step instead of 5 from a fixed
+    start): the dam break (N = 40, T = 3.5) 121.8 products per step instead of 127.5 at tol
+    1e-4, 13.2 instead of 17.8 at tol 1e-2.  Reference: OSQP (Stellato et al. 2020)
     on the explicit sparse A, with solution polishing.
 
 Every reduction is serial (fixed order), the sweeps are parallel gathers, so the
