@@ -43,7 +43,17 @@ iterations of consph.constrained, which recompute the true sigma.
     starts from zero and needs no product for its first gradient, and the norm estimate
     continues the previous solve's power vector (NPOW_WARM = 1 step instead of 5 from a fixed
     start): the dam break (N = 40, T = 3.5) 121.8 products per step instead of 127.5 at tol
-    1e-4, 13.2 instead of 17.8 at tol 1e-2.  Reference: OSQP (Stellato et al. 2020)
+    1e-4, 13.2 instead of 17.8 at tol 1e-2.
+    The stopping test is a max-norm one (max |g^P| <= tol), while Dostal's proportioning test
+    compares 2-norms: a few rows at their bound with a negative gradient (near-surface rows that
+    must become active) can hold the max-norm criterion while the free gradient's 2-norm keeps
+    MPRGP in conjugate-gradient steps.  So a proportioning step (an exact line search along the
+    chopped gradient, which lowers the cost) is also taken when the bound rows' max |g^P| exceeds
+    PROPORTION_MAX = 1 times the free rows' and the tolerance.  Measured at tol 1e-3 (one thread,
+    products per step, pos + vel, without -> with): dam break N = 40 14.8 + 45.3 -> 11.5 + 38.8, N = 80
+    37.2 + 84.3 -> 24.7 + 68.9; impact N = 40 25.0 + 75.6 -> 16.8 + 61.1; hydrostatic tank 1.5 + 8.6
+    -> 1.0 + 4.5; still column N = 1e5, 45 steps from rest, 240 + 387 -> 163 + 50 (its worst
+    velocity solve 4588 -> 363 products).  Reference: OSQP (Stellato et al. 2020)
     on the explicit sparse A, with solution polishing.
 
 Every reduction is serial (fixed order), the sweeps are parallel gathers, so the
@@ -72,6 +82,7 @@ EPS_REL = 1e-6
 ABAR = 1.9             # MPRGP expansion step, x 1/||A~|| (see _mprgp)
 NPOW_WARM = 1          # power steps of a solve that continues the previous solve's power vector (see mprgp)
 NPOW_COLD = 5          # ... that has the previous norm estimate but starts the vector afresh
+PROPORTION_MAX = 1.0   # MPRGP proportions also when the bound rows' max |g^P| exceeds this x the free rows' (0: off)
 
 
 class Operator:
@@ -255,13 +266,15 @@ def _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
 
 @njit(cache=True)
 def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
-           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow):
+           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow, prop_max):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
     Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
     gradient of the unscaled problem satisfies max |g^P| <= tol.  Returns
     (matrix-vector products, max |g^P|, the estimate of ||A~||, guarded expansions undone).  ``lo``: lower bounds
-    (0 for a unilateral row, -inf for an equality row, which MPRGP then treats as free).  ``pw`` (nf,):
+    (0 for a unilateral row, -inf for an equality row, which MPRGP then treats as free).  ``prop_max`` > 0:
+    a proportioning step also where the rows at their bound hold the (max-norm) stopping criterion,
+    max |beta| > prop_max max |phi| and > tol.  ``pw`` (nf,):
     the power-iteration vector, in and out, iterated ``npow`` times: ``lmax_hint`` > 0 (an earlier
     estimate for a nearby configuration) allows a short iteration, and the larger of the two
     estimates is used.
@@ -323,21 +336,25 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         # free gradient phi, chopped gradient beta, proportioning test, residual
         bb = 0.0
         pt = 0.0
-        res = 0.0
+        rf = 0.0                                         # max |g^P| over the free rows (unscaled)
+        rb = 0.0                                         # ... over the rows at their bound
         for j in range(nf):
             if y[j] > ly[j]:
                 phi[j] = g[j]
                 beta[j] = 0.0
                 pt += min((y[j] - ly[j]) / abar, phi[j]) * phi[j]
-                res = max(res, abs(g[j]) / S[j])
+                rf = max(rf, abs(g[j]) / S[j])
             else:
                 phi[j] = 0.0
                 beta[j] = min(g[j], 0.0)
                 bb += beta[j] * beta[j]
-                res = max(res, abs(beta[j]) / S[j])
+                rb = max(rb, abs(beta[j]) / S[j])
+        res = max(rf, rb)
         if res <= tol or nmv >= maxit:
             break
-        if bb <= gamma_p * gamma_p * pt:
+        # proportional iterate (Dostal's test, 2-norms), unless the bound rows hold the max-norm stopping
+        # criterion (rb > prop_max rf, rb > tol): then release them first (see PROPORTION_MAX)
+        if bb <= gamma_p * gamma_p * pt and (prop_max <= 0.0 or rb <= prop_max * rf or rb <= tol):
             _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, p, sy, tmp, Ap)
             nmv += 1
             pAp = _dot(p, Ap)
@@ -426,7 +443,7 @@ def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None, power=None):
         npow = NPOW_COLD if hint > 0.0 else 30
     lo = np.zeros(op.nf) if lo is None else np.asarray(lo, np.float64)
     nmv, res, lmax, nhalf = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
-                                   float(gamma), float(hint), lo, power, npow)
+                                   float(gamma), float(hint), lo, power, npow, PROPORTION_MAX)
     if cache is not None:
         cache["lmax"] = 0.99 * lmax        # decays: a shrinking norm is followed too
         cache["undone"] = cache.get("undone", 0) + nhalf    # expansions the guard undid (a low norm estimate)
