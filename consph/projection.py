@@ -48,6 +48,23 @@ Sec. 4): eps lam stays below the solve tolerance up to compliance ~ 1e-3, and at
 Gauss-Newton iterations.  :mod:`consph.pressure_filter` reports the pressure the fluid
 feels (null mode removed).
 
+Drift.  The velocity projection makes J v'' = 0 only to its tolerance (VEL_FRACTION tol), so on
+active rows sigma drifts from step to step until it passes tol somewhere, and then a Gauss-Newton
+position QP must bring every active row within CG_FRACTION tol: on a still column such rare
+solves cost 500 - 11 000 products (N = 1e4 - 1e5), a walk through a degenerate active set (the
+exact solution has zero multipliers at some 12 % of the interior rows).  The velocity QP
+therefore also drives back a compression beyond DRIFT_BAND = 0.5 tol within one step,
+(J v'')_j <= -DRIFT_GAIN (sigma_j - tol / 2) / dt (a deadband Baumgarte stabilisation, as the
+constraint-violation term of Bodin et al. 2012's SPOOK).  Measured at tol 1e-3 (one thread,
+products per step pos + vel, without -> with): still column N = 1e4, 150 steps from rest,
+52.4 + 36.9 -> 0.2 + 72.2 (position solves on 14 steps -> none after the first); N = 1e5, 45
+steps, 163 + 50 -> 51 + 107; hydrostatic tank 1.0 + 4.5 -> 0.0 + 4.2, E_kin / E_pot 7.5e-7 ->
+2.0e-7; perturbed tank 3.7 + 7.7 -> 0.2 + 3.9, E_kin / E_pot 2.9e-6 -> 3.5e-7; the dam break
+unchanged (N = 40 50.3 -> 50.4, N = 80 93.6 -> 94.0; fronts 7.7 -> 6.7 %, 9.8 -> 9.6 %).
+Without the deadband (the whole compression, gains 0.2 - 1) the velocity QP chases the rough
+sigma of disordered particles: 250 - 465 velocity products per step on the 1e4 column (measured
+before the max-norm proportioning of consph.solvers).
+
 The proximal term (``proximal`` eps_p, default 3e-4 of mean(diag A)): the velocity solve
 regularises its increment, (A + eps_p I) dlam = rhs, i.e. it minimises
 1/2 dlam A dlam - rhs dlam + eps_p/2 |dlam|^2 over the step: one proximal-point iteration
@@ -121,6 +138,8 @@ OSQP_MAX_N = 100        # "auto": OSQP (explicit A) up to this many fluid partic
 CG_FRACTION = 0.25      # inner position solves stop at max |linear residual| <= CG_FRACTION * tol
 ACTIVE_REL = 1e-8       # a multiplier counts as active above ACTIVE_REL x the largest
 VEL_FRACTION = 0.1
+DRIFT_GAIN = 1.0        # unilateral velocity solve: the fraction of a compression beyond DRIFT_BAND tol
+DRIFT_BAND = 0.5        # that the next step removes (see the module docstring); 0 gain: J v'' <= 0 there
 SCHWARZ_AFTER = 20      # precond "auto": Jacobi-PCG iterations of a solve before the Schwarz preconditioner
                         # is built (its setup costs about 12 products on the cubic-spline box, N = 1e4)
 
@@ -315,9 +334,10 @@ class Projections:
         half, makes a pressure error e return as -e the next step: measured on a still
         column, the error never decays.)  Solved as A dlam = (dt/2) J v' with
         A = (dt^2/2) J M^-1 J^T; J v includes the wall velocities (moving walls).
-        Unilateral (free surface): the total lam^{n+1} >= 0, (J v'')_j <= -min(sigma_j, 0)/dt
-        (a surface particle may close its density deficit in one step, no faster) and
-        complementarity.  f^n is updated to carry lam^{n+1} for the next predictor.
+        Unilateral (free surface): the total lam^{n+1} >= 0, (J v'')_j <= -c_j/dt with
+        c_j = min(sigma_j, 0) + DRIFT_GAIN max(sigma_j - DRIFT_BAND tol, 0) (a surface particle
+        may close its density deficit in one step, no faster; a compression beyond half the
+        tolerance is driven back) and complementarity.  f^n is updated to carry lam^{n+1} for the next predictor.
         """
         s, prm, nf, nc = self.scene, self.params, self.nf, self.nc
         nl = self.neighbours.nl
@@ -338,7 +358,10 @@ class Projections:
         eps_c = op.eps * prm.compliance / (prm.compliance + prm.proximal) if op.eps > 0.0 else 0.0
         if self.unilateral:
             x0 = self.lam[:nc]
-            gap = np.where(self._lo == 0.0, np.minimum(sigma, 0.0), 0.0)   # equality rows: J v'' = 0
+            # (J v'')_j <= -c_j / dt: a surface deficit may close in one step, a compression beyond
+            # DRIFT_BAND tol is driven back (equality rows: J v'' = 0)
+            c = np.minimum(sigma, 0.0) + DRIFT_GAIN * np.maximum(sigma - DRIFT_BAND * prm.tol, 0.0)
+            gap = np.where(self._lo == 0.0, c, 0.0)
             # the total lam^n + x >= 0: min 1/2 x A x - (rhs + gap / 2 - eps_c lam^n) x
             x, it = self._qp(op, rhs + 0.5 * gap - eps_c * x0, x0, VEL_FRACTION * prm.tol)
             x = np.maximum(x0 + x, self._lo) - x0      # the increment form rounds at the bound: lam >= 0 exactly
