@@ -153,6 +153,10 @@ class ConstrainedParams:
             raise ParameterError("unilateral", self.unilateral, "None, True or False")
         check_range("compliance", self.compliance, 0.0, 0.1)
         check_range("proximal", self.proximal, 0.0, 0.1)
+        if self.compliance == 0.0 and self.proximal == 0.0:
+            # wall rows whose kernels reach no fluid have a zero diagonal: the velocity solve needs one of the two
+            raise ParameterError("compliance", self.compliance, "> 0 when proximal = 0 (the velocity solve needs a "
+                                 "regularisation: constraint rows without moving neighbours have a zero diagonal)")
         if self.av_speed is not None:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)
         if self.precond not in PRECONDITIONERS:

@@ -164,7 +164,8 @@ def test_unilateral_solvers_agree_and_satisfy_kkt(rng):
                                       (dict(max_iter=2.5), "max_iter"), (dict(velocity="fast"), "velocity"),
                                       (dict(qp_solver="x"), "qp_solver"), (dict(cfl=0.0), "cfl"),
                                       (dict(precond="ilu"), "precond"), (dict(compliance=-1.0), "compliance"),
-                                      (dict(proximal=-1e-3), "proximal"), (dict(proximal=0.5), "proximal")])
+                                      (dict(proximal=-1e-3), "proximal"), (dict(proximal=0.5), "proximal"),
+                                      (dict(proximal=0.0, compliance=0.0), "compliance")])
 def test_bad_parameters_name_themselves(kw, name):
     with pytest.raises(ParameterError) as e:
         ConstrainedParams(**kw)
@@ -279,6 +280,31 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     for r in np.unique(rows[deep]):
         assert abs(err[deep & (rows == r)].mean()) < 0.03   # measured within 2.1 %
     assert np.all(sim.lam[:sim.nc] >= 0.0)
+
+
+def test_unilateral_velocity_projection_meets_its_drift_constraint():
+    """After every step of a still column, (dt/2) (J v'')_j <= -c_j / 2 on every unilateral row
+    to the velocity solve's tolerance (VEL_FRACTION tol), with c_j = min(sigma_j, 0)
+    + DRIFT_GAIN max(sigma_j - DRIFT_BAND tol, 0): a surface deficit closes no faster than in one
+    step, and a compression beyond tol / 2 is driven back (consph.projection).  Measured: max
+    violation 3.4e-5 - 9.9e-5 against 1e-4, with 3 - 51 rows in the drift band per step."""
+    from consph import projection
+    s = _column(n=40)
+    tol = 1e-3
+    sim = Constrained(s, ConstrainedParams(tol=tol, proximal=0.0, compliance=1e-9, qp_solver="mprgp"))
+    in_band = 0
+    for _ in range(30):
+        dt = sim.stable_dt()
+        sim.step(dt)
+        nl = sim.neighbours.update(sim.x)
+        sigma = sim.rho[:sim.nc] / sim.rho0 - 1.0            # at the final positions
+        jv = np.empty(sim.nc)
+        j_u(sim.nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist, sim.m,
+            sim.rho0, sim.v, jv)
+        c = np.minimum(sigma, 0.0) + projection.DRIFT_GAIN * np.maximum(sigma - projection.DRIFT_BAND * tol, 0.0)
+        assert np.max(0.5 * dt * jv + 0.5 * c) <= 1.05 * projection.VEL_FRACTION * tol
+        in_band += np.count_nonzero(sigma > projection.DRIFT_BAND * tol)
+    assert in_band > 0                                       # the drift term was exercised
 
 
 def test_declared_artificial_viscosity_is_applied_and_dissipates(rng):
