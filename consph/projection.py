@@ -345,17 +345,18 @@ class Projections:
         jv = np.empty(nc)
         # (A + (eps_c + eps_p) I) dlam = rhs - eps_c lam^n: compliance eps_c on the total (Bodin et al.
         # 2012, Sec. 4), proximal eps_p on the increment (Rockafellar 1976; see the module docstring)
+        eps_rel = prm.compliance + prm.proximal
         if self.unilateral:
-            op = self._operator(nl, coef, prm.compliance + prm.proximal)
+            op = self._operator(nl, coef, eps_rel)
             j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, self.v, jv)      # J v from the pair gradients
         else:
             j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                 self.m, self.rho0, self.v, jv)
             if 0.5 * dt * np.abs(jv).max() <= VEL_FRACTION * prm.tol:
                 return 0                               # already divergence-free to tolerance: no operator
-            op = self._operator(nl, coef, prm.compliance + prm.proximal)
+            op = self._operator(nl, coef, eps_rel)
         rhs = 0.5 * dt * jv
-        eps_c = op.eps * prm.compliance / (prm.compliance + prm.proximal) if op.eps > 0.0 else 0.0
+        eps_c = op.eps * prm.compliance / eps_rel if op.eps > 0.0 else 0.0
         if self.unilateral:
             x0 = self.lam[:nc]
             # (J v'')_j <= -c_j / dt: a surface deficit may close in one step, a compression beyond

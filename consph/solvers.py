@@ -437,10 +437,10 @@ def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None, power=None):
     if op.project:
         raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
     hint = 0.0 if cache is None else cache.get("lmax", 0.0)
-    npow = NPOW_WARM if hint > 0.0 else 30
-    if power is None or power.shape != (op.nf,):
+    fresh = power is None or power.shape != (op.nf,)
+    if fresh:
         power = power_start(op.nf)
-        npow = NPOW_COLD if hint > 0.0 else 30
+    npow = 30 if hint <= 0.0 else (NPOW_COLD if fresh else NPOW_WARM)
     lo = np.zeros(op.nf) if lo is None else np.asarray(lo, np.float64)
     nmv, res, lmax, nhalf = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
                                    float(gamma), float(hint), lo, power, npow, PROPORTION_MAX)
