@@ -89,10 +89,10 @@ def make(scheme, scene_name, n_target):
     make_scene, init = scenes()[scene_name]
     s = make_scene(n_target)
     if scheme == "wcsph":
-        from consph.wcsph import WCSPH, WCSPHParams
+        from consph.schemes.wcsph import WCSPH, WCSPHParams
         sim = WCSPH(s, WCSPHParams(c0=10.0 * s.u_ref))        # the cases' default c0_factor
     else:
-        from consph.constrained import Constrained, ConstrainedParams
+        from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
         sim = Constrained(s, ConstrainedParams(tol=1e-4))
     if init is not None:
         init(sim)
@@ -102,7 +102,7 @@ def make(scheme, scene_name, n_target):
 
 def bench(scheme, scene_name, n_target, steps, warmup):
     """Per-step seconds of the whole step and of each stage, for one scheme, scene and size."""
-    import consph.constrained as cmod
+    import consph.schemes.constrained.integrator as cmod
     sim = make(scheme, scene_name, n_target)
     dt = sim.stable_dt()
     for _ in range(warmup):

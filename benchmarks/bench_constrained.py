@@ -29,8 +29,8 @@ and the WCSPH step of the same scene (c0 = 10 U, the cases' default): the mean o
 "constrained / WCSPH" compares two figures taken side by side.  Finally the growth
 exponents of solve time and iterations with N (least squares on log-log).
 ``--precond`` and ``--proximal`` take comma lists (every pair is run): ``jacobi`` against
-``auto`` (the default, consph.schwarz), ``amg`` (optional extra; consph.precond);
-``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.projection).  ``--tol`` and
+``auto`` (the default, consph.schemes.constrained.schwarz), ``amg`` (optional extra; consph.schemes.constrained.precond);
+``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.schemes.constrained.solver).  ``--tol`` and
 ``--proximal`` default to ConstrainedParams' defaults (1e-3, 3e-4).
 
 Usage::
@@ -46,11 +46,11 @@ import numba
 import numpy as np
 
 from consph.cases.tank import still_column
-from consph import scene as sc
-from consph.constrained import Constrained, ConstrainedParams
-from consph.constraints import jacobian
-from consph.particles import lattice
-from consph.wcsph import WCSPH, WCSPHParams
+from consph.sph import scene as sc
+from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.constraints import jacobian
+from consph.sph.particles import lattice
+from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 DEFAULTS = ConstrainedParams()
 

@@ -20,7 +20,7 @@ import time
 import numba
 
 from consph.cases import CASES
-from consph.simulate import get_scheme
+from consph.run.simulate import get_scheme
 
 SCHEMES = ("wcsph", "constrained")
 

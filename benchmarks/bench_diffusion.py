@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from consph.cases import CASES
-from consph.simulate import make_wcsph
+from consph.run.simulate import make_wcsph
 
 
 def main():

@@ -12,7 +12,7 @@ For every (N, threads) the script
    and first-touch excluded from the timings),
 2. times ``sim.step(dt)`` over ``--steps`` K steps, ``--repeats`` times, and reports the
    median as microseconds per particle-step and million particle-steps per second,
-3. at the final state, times one neighbour build (``consph.neighbours.build`` with the
+3. at the final state, times one neighbour build (``consph.sph.neighbours.build`` with the
    Verlet cutoff radius + skin), one refresh (rij, dist), and one RATES
    (``sim.rates(sim._f_new, sim._drho_new)``: Verlet update, which is a refresh here,
    EOS and the fluid-rates loop), medians of ``--repeats``,
@@ -41,8 +41,8 @@ def parse_list(s, conv):
 
 
 def make_sim(n_target, c0, nu, vel, drift, seed):
-    from consph.scene import SceneBuilder, Viscosity
-    from consph.wcsph import WCSPH, WCSPHParams
+    from consph.sph.scene import SceneBuilder, Viscosity
+    from consph.schemes.wcsph import WCSPH, WCSPHParams
     n_side = max(8, int(round(math.sqrt(n_target))))
     L = 1.0
     dx = L / n_side
@@ -68,7 +68,7 @@ def median_time(fn, repeats):
 
 def bench_one(n_target, threads, args, dt):
     import numba
-    from consph import neighbours
+    from consph.sph import neighbours
     numba.set_num_threads(threads)
     sim = make_sim(n_target, args.c0, args.nu, args.vel, args.drift, args.seed)
     n = sim.nf

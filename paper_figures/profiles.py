@@ -1,11 +1,11 @@
 """Poiseuille and Couette velocity profiles against the exact solutions at t = 0.02, 0.1, 1 s.
 
-Exact solutions: Morris, Fox & Zhu (1997), Eqs. 21-22, from ``consph.analytic``.  Markers:
+Exact solutions: Morris, Fox & Zhu (1997), Eqs. 21-22, from ``consph.analysis.analytic``.  Markers:
 v_x averaged over each lattice row of the chosen resolution (both schemes).
 """
 import numpy as np
 
-from consph import analytic
+from consph.analysis import analytic
 from consph.cases.channel import ChannelParams, L
 
 from . import style

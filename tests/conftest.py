@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from consph import scene as sc
+from consph.sph import scene as sc
 
 
 def periodic_box(n=12, dim=2, L=1.0, terms=(), kernel="cubic_spline", h_factor=1.3, u_ref=1.0):

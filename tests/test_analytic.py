@@ -1,7 +1,7 @@
 """The analytic solutions: t = 0 and t -> infinity limits, boundary values."""
 import numpy as np
 
-from consph import analytic
+from consph.analysis import analytic
 
 L, NU, F, V0 = 1e-3, 1e-6, 2e-4, 2.5e-5
 

@@ -7,14 +7,14 @@ from scipy.optimize import nnls
 
 from conftest import periodic_box
 from consph.cases.tank import still_column
-from consph import scene as sc
-from consph.constrained import Constrained, ConstrainedParams
-from consph.constraints import density, j_u, jacobian, jt_lam
+from consph.sph import scene as sc
+from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.constraints import density, j_u, jacobian, jt_lam
 from consph.errors import ParameterError, RunFailed
-from consph.neighbours import build
-from consph.particles import WALL, lattice
-from consph.pressure_filter import filtered_pressure, pressure_samples
-from consph.solvers import Operator, kkt_residual, mprgp, osqp_solve
+from consph.sph.neighbours import build
+from consph.sph.particles import WALL, lattice
+from consph.analysis.pressure_filter import filtered_pressure, pressure_samples
+from consph.schemes.constrained.solvers import Operator, kkt_residual, mprgp, osqp_solve
 
 
 def _perturbed_box(rng, n=16, amp=0.05, terms=(), u_ref=1.0):
@@ -195,8 +195,8 @@ def test_non_converging_solve_raises(rng):
 
 
 def test_periodic_channel_builds_no_qp(monkeypatch):
-    import consph.constrained as C
-    import consph.projection as P
+    import consph.schemes.constrained.integrator as C
+    import consph.schemes.constrained.solver as P
     calls = []
     monkeypatch.setattr(P, "osqp_solve", lambda *a, **k: calls.append(1))
     monkeypatch.setattr(P, "mprgp", lambda *a, **k: calls.append(1))
@@ -210,7 +210,7 @@ def test_periodic_channel_builds_no_qp(monkeypatch):
 
 
 def test_amg_preconditioned_solves_reach_tolerance(rng):
-    """The optional multigrid path (consph.precond) meets the same stopping tests: equality
+    """The optional multigrid path (consph.schemes.constrained.precond) meets the same stopping tests: equality
     (periodic box) and unilateral (walls and free surface, active-set rounds then MPRGP)."""
     pytest.importorskip("pyamg")
     for s in (_perturbed_box(rng, n=12), _column(n=10)):
@@ -228,7 +228,7 @@ def _column(n=20, H=1.0):
 
 
 def test_pressure_filter_reproduces_linear_fields_and_removes_the_checkerboard():
-    """Oracles of consph.pressure_filter: a linear field is reproduced exactly at every
+    """Oracles of consph.analysis.pressure_filter: a linear field is reproduced exactly at every
     fluid particle (walls and free surface included); the lattice checkerboard, J^T's null
     vector, is passed in the interior with a gain below 1e-3 (3e-4 computed by hand for the
     cubic spline, h = 1.3 dx)."""
@@ -251,7 +251,7 @@ def test_still_column_with_wall_constraints_stays_near_rest():
 
     Measured (tol 1e-4, 60 steps, t = 0.31 s; the figures vary from run to run with the
     last bits of the iterates, ranges over code variants): kinetic energy 4e-7 .. 5e-6 of the
-    column's potential energy; the MLS-filtered pressure (consph.pressure_filter, which
+    column's potential energy; the MLS-filtered pressure (consph.analysis.pressure_filter, which
     removes the multipliers' checkerboard null mode) below 3h from the surface has a mean
     error of 0.7 - 0.9 % and row averages within 1.8 - 3.1 % of rho0 g H (the worst rows:
     the floor row and the columns next to the side walls; with the active wall rows among
@@ -286,9 +286,9 @@ def test_unilateral_velocity_projection_meets_its_drift_constraint():
     """After every step of a still column, (dt/2) (J v'')_j <= -c_j / 2 on every unilateral row
     to the velocity solve's tolerance (VEL_FRACTION tol), with c_j = min(sigma_j, 0)
     + DRIFT_GAIN max(sigma_j - DRIFT_BAND tol, 0): a surface deficit closes no faster than in one
-    step, and a compression beyond tol / 2 is driven back (consph.projection).  Measured: max
+    step, and a compression beyond tol / 2 is driven back (consph.schemes.constrained.solver).  Measured: max
     violation 3.4e-5 - 9.9e-5 against 1e-4, with 3 - 51 rows in the drift band per step."""
-    from consph import projection
+    from consph.schemes.constrained import solver as projection
     s = _column(n=40)
     tol = 1e-3
     sim = Constrained(s, ConstrainedParams(tol=tol, proximal=0.0, compliance=1e-9, qp_solver="mprgp"))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from consph.cases import CASES
-from consph.simulate import make_wcsph, run_case
+from consph.run.simulate import make_wcsph, run_case
 
 
 @pytest.mark.parametrize("name,width,height", [("dam-break", 0.146, 0.292), ("dam-break-impact", 0.6, 0.3)])

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from consph.cases import get_case
-from consph.simulate import get_scheme
+from consph.run.simulate import get_scheme
 
 SETUPS = {   # case, scheme, resolution, overrides, steps
     "wcsph-poiseuille": ("poiseuille", "wcsph", 10, {}, 12),

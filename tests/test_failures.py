@@ -13,13 +13,13 @@ import os
 import numpy as np
 import pytest
 
-import consph.diagnostics as D
-import consph.scene as sc
+import consph.schemes.diagnostics as D
+import consph.sph.scene as sc
 from consph.cases import get_case
-from consph.cli import main
+from consph.run.cli import main
 from consph.errors import RunFailed
-from consph.simulate import get_scheme, run_case
-from consph.wcsph import WCSPH, WCSPHParams
+from consph.run.simulate import get_scheme, run_case
+from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 DX = 0.01
 

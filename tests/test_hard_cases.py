@@ -13,11 +13,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from consph import analytic
+from consph.analysis import analytic
 from consph.cases import CASES
 from consph.errors import ParameterError, RunFailed
-from consph.simulate import get_scheme, make_wcsph, run_case
-from consph.scene import Gravity
+from consph.run.simulate import get_scheme, make_wcsph, run_case
+from consph.sph.scene import Gravity
 
 
 def test_taylor_green_solves_navier_stokes():
@@ -160,7 +160,7 @@ def test_hydrostatic_short_run(tmp_path, scheme, bound):
 
     A regression bound, not the issue's 1 % goal (not met): the constrained row-averaged
     error measured 0.10 and 0.13 at N = 8 for two step sequences to the same time (the
-    landing rule of consph.simulate.next_dt), 0.07-0.10 at N = 12.
+    landing rule of consph.run.simulate.next_dt), 0.07-0.10 at N = 12.
     """
     c = CASES["hydrostatic"]
     t = c.t_of_T(1.0)

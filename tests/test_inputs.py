@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import periodic_box
-from consph import scene as sc
-from consph.cli import main
+from consph.sph import scene as sc
+from consph.run.cli import main
 from consph.errors import ParameterError, RunFailed
-from consph.simulate import run_case
-from consph.wcsph import WCSPH, WCSPHParams
+from consph.run.simulate import run_case
+from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 
 def _builder():

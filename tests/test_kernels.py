@@ -15,7 +15,7 @@ import pytest
 from scipy import integrate
 
 from consph.errors import ParameterError
-from consph.kernels import KERNELS, get_kernel
+from consph.sph.kernels import KERNELS, get_kernel
 
 NAMES = sorted(KERNELS)
 DIMS = (1, 2, 3)
@@ -195,7 +195,7 @@ def test_unknown_kernel_raises():
 
 
 def test_unknown_kernel_in_scene_builder():
-    from consph.scene import SceneBuilder
+    from consph.sph.scene import SceneBuilder
     b = SceneBuilder(dim=2, dx=0.1, rho0=1000.0)
     b.add_block([0, 0], [1, 1])
     with pytest.raises(ParameterError, match="kernel"):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from consph.errors import ParameterError
-from consph.neighbours import Box, VerletList, build
+from consph.sph.neighbours import Box, VerletList, build
 
 
 def brute_force(x, box, cutoff):
@@ -330,7 +330,7 @@ def test_thread_count_independent(dim):
 
 def test_unwrapped_periodic_images_are_found():
     """Positions outside [lo, hi) on a periodic axis are any image of the same point."""
-    from consph.neighbours import Box, build
+    from consph.sph.neighbours import Box, build
     x = np.array([[-0.5, 0.5], [0.55, 0.5], [2.3, 0.5]])
     nl = build(x, Box.make([0.0, 0.0], [1.0, 1.0], [True, True]), 0.1)
     pairs = set(zip(np.repeat(np.arange(3), np.diff(nl.offsets)).tolist(), nl.indices.tolist()))

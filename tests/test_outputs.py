@@ -5,7 +5,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from consph.cli import main, parse_value
+from consph.run.cli import main, parse_value
 
 
 def test_run_writes_documented_outputs(tmp_path):
@@ -42,7 +42,7 @@ def test_set_values():
 
 def test_landing_steps_are_never_tiny():
     """The last two steps before an output time share the remainder: none below half the stable dt."""
-    from consph.simulate import next_dt
+    from consph.run.simulate import next_dt
     stable = 1.0
     for remaining in (0.3, 1.0, 1.0 + 1e-9, 1.5, 1.999, 2.0, 7.0001):
         t, steps = 0.0, []
@@ -57,8 +57,8 @@ def test_landing_steps_are_never_tiny():
 
 def test_time_step_collapse_stops_the_run(tmp_path, monkeypatch):
     from consph.errors import RunFailed
-    from consph.simulate import run_case
-    from consph.wcsph import WCSPH
+    from consph.run.simulate import run_case
+    from consph.schemes.wcsph import WCSPH
     orig = WCSPH.stable_dt
     monkeypatch.setattr(WCSPH, "stable_dt", lambda self: orig(self) * 0.1 ** self.n_steps)   # a dt that collapses
     out = str(tmp_path)

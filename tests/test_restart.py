@@ -17,10 +17,10 @@ import time
 import numpy as np
 import pytest
 
-from consph import checkpoint
-from consph.cli import main
+from consph.run import checkpoint
+from consph.run.cli import main
 from consph.errors import ParameterError, RunFailed
-from consph.simulate import get_scheme, restart_case, run_case
+from consph.run.simulate import get_scheme, restart_case, run_case
 from consph.cases import get_case
 
 RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t_end on restart
@@ -96,7 +96,7 @@ def test_restart_after_sigkill(tmp_path):
     args = ["dam-break", "--resolution", "8", "--t-end", "0.2", "--checkpoint-every", "2", "--quiet"]
     assert main(["run", *args, "--out", a]) == 0
     env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    proc = subprocess.Popen([sys.executable, "-m", "consph.cli", "run", *args, "--out", b], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "consph.run.cli", "run", *args, "--out", b], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while time.time() < deadline and len(checkpoint.available(b)) < 2 and proc.poll() is None:
@@ -152,7 +152,7 @@ def _ck(sim):
 
 
 def test_every_array_attribute_is_saved_or_declared(tmp_path):
-    """A new or renamed state array of an integrator must be added to consph.checkpoint (STATE or NOT_SAVED)."""
+    """A new or renamed state array of an integrator must be added to consph.run.checkpoint (STATE or NOT_SAVED)."""
     for spec in (RUNS["wcsph"][0], RUNS["mprgp"][0]):
         c = get_case(spec["case"])
         p = c.Params.from_overrides(spec["overrides"])

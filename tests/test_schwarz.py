@@ -3,13 +3,13 @@ import numba
 import numpy as np
 import pytest
 
-from consph import scene as sc
+from consph.sph import scene as sc
 from consph.cases.tank import still_column
-from consph.constrained import Constrained, ConstrainedParams
-from consph.particles import lattice
-from consph.precond import explicit
-from consph.schwarz import Schwarz
-from consph.solvers import cg
+from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.sph.particles import lattice
+from consph.schemes.constrained.precond import explicit
+from consph.schemes.constrained.schwarz import Schwarz
+from consph.schemes.constrained.solvers import cg
 
 
 def _disordered_box(rng, n=24, amp=0.15):

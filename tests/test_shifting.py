@@ -1,14 +1,14 @@
-"""Particle shifting (consph.shifting): the two speed scales, and the constrained scheme's shifting stage."""
+"""Particle shifting (consph.sph.shifting): the two speed scales, and the constrained scheme's shifting stage."""
 import numpy as np
 import pytest
 
 from conftest import periodic_box
-from consph import scene as sc
-from consph.constrained import Constrained, ConstrainedParams
-from consph.constraints import density, j_u
+from consph.sph import scene as sc
+from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.constraints import density, j_u
 from consph.errors import ParameterError
-from consph.neighbours import build
-from consph.shifting import shift
+from consph.sph.neighbours import build
+from consph.sph.shifting import shift
 
 
 
@@ -110,10 +110,10 @@ def _nn(s, x):
 
 def test_mean_mode_of_periodic_constraints_is_the_shifting_direction(rng):
     """Fully periodic: (J^T 1)_i = sum_j grad_i sigma_j = 2 grad C_i (V_b = m_b / rho0), zero on the
-    lattice (so the mean of sigma is out of reach and consph.solvers removes it) and not zero on
+    lattice (so the mean of sigma is out of reach and consph.schemes.constrained.solvers removes it) and not zero on
     disordered particles.  A global shift moves along -J^T 1 and lowers sum_j sigma_j to first order,
-    by D/2 |J^T 1|^2: shifting is what controls the mean density (module docstring of consph.constrained)."""
-    from consph.constraints import jt_lam
+    by D/2 |J^T 1|^2: shifting is what controls the mean density (module docstring of consph.schemes.constrained.integrator)."""
+    from consph.schemes.constrained.constraints import jt_lam
     for amp in (0.0, 0.1):
         s, x = _disordered(rng, n=12, amp=amp)
         nf, m, rho0 = x.shape[0], s.particles.m, s.rho0

@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-import consph.stability as S
-from consph.cli import main
+import consph.run.stability as S
+from consph.run.cli import main
 
 
 def _json(path):

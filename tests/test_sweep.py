@@ -4,9 +4,9 @@ import os
 
 import numpy as np
 
-from consph.cli import main
-from consph.sweep import read_csv, run_dir
-from consph.sweep_figures import draw_all, fit_power
+from consph.run.cli import main
+from consph.run.sweep import read_csv, run_dir
+from consph.analysis.figures import draw_all, fit_power
 
 
 def test_two_point_sweep_writes_csv_and_figures(tmp_path):

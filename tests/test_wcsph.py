@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from conftest import periodic_box
-from consph import scene as sc
+from consph.sph import scene as sc
 from consph.cases import CASES
-from consph.diagnostics import kinetic_energy, momentum
-from consph.kernels import KERNELS
-from consph.neighbours import Box, build
-from consph.particles import lattice
-from consph.rates import fluid_rates
-from consph.simulate import make_wcsph
-from consph.wcsph import WCSPH, WCSPHParams
+from consph.schemes.diagnostics import kinetic_energy, momentum
+from consph.sph.kernels import KERNELS
+from consph.sph.neighbours import Box, build
+from consph.sph.particles import lattice
+from consph.sph.rates import fluid_rates
+from consph.run.simulate import make_wcsph
+from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 
 def test_free_fall_is_exact_with_dt2_over_2():
@@ -212,7 +212,7 @@ def test_one_and_two_threads_bit_identical(case, n):
 
 def test_shifting_reorders_a_disordered_lattice(rng):
     """Shifting lowers the spread of the particle concentration C = sum_b V_b W_ab and keeps momentum."""
-    from consph.kernels import KERNELS
+    from consph.sph.kernels import KERNELS
     s = periodic_box(n=16, terms=[sc.Viscosity(1e-3), sc.Shifting(2.0)], u_ref=0.1)
     sim = WCSPH(s, WCSPHParams(c0=1.0))
     sim.x[:] = s.wrapped(sim.x + 0.15 * s.dx * rng.standard_normal(sim.x.shape))
@@ -252,7 +252,7 @@ def _free_column(dim, form, n=10):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_renormalised_density_gradient_of_a_linear_field_is_exact(rng, dim):
     """<grad rho>_a = G on a perturbed lattice for rho = rho0 + G . x, surface particles included."""
-    from consph.rates import density_gradient
+    from consph.sph.rates import density_gradient
     sim = _free_column(dim, "antuono", n=8 if dim == 3 else 10)
     s, nf = sim.scene, sim.nf
     sim.x[:nf] += 0.15 * s.dx * rng.standard_normal((nf, dim))

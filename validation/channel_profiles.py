@@ -3,12 +3,12 @@
 Reads each run's ParaView series (``runs/<scheme>_N<res>/vtk/particles.pvd``) at the
 measurement times t = 0.02, 0.1, 1 s and writes ``profiles.csv`` beside ``sweep.csv``:
 one line per fluid particle (scheme, resolution, t, y, vx).  The exact solutions
-(Morris, Fox & Zhu 1997, Eqs. 21 and 22) are not stored: they live in ``consph.analytic``.
+(Morris, Fox & Zhu 1997, Eqs. 21 and 22) are not stored: they live in ``consph.analysis.analytic``.
 """
 import csv
 import os
 
-from consph.sweep import run_dir
+from consph.run.sweep import run_dir
 
 try:
     from . import study, vtu

@@ -5,7 +5,7 @@
 
 Writes validation/results/couette/ (runs/, sweep.csv, pareto/convergence/cost.png,
 table.md, summary.json, profiles.csv).  Measures: relative L2 error of v_x at t = 0.02,
-0.1 and 1 s against the series solution of ``consph.analytic.couette``.
+0.1 and 1 s against the series solution of ``consph.analysis.analytic.couette``.
 """
 import os
 import sys

@@ -14,8 +14,8 @@ import os
 
 import numpy as np
 
-from consph.sweep import run_dir
-from consph.sweep_figures import fit_power
+from consph.run.sweep import run_dir
+from consph.analysis.figures import fit_power
 
 T_MAX = 3.0
 

@@ -17,9 +17,9 @@ import os
 import sys
 
 from consph.cases import get_case
-from consph.cli import parse_sets
+from consph.run.cli import parse_sets
 from consph.errors import RunFailed
-from consph.simulate import run_case
+from consph.run.simulate import run_case
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -39,7 +39,7 @@ MEASURES = {
                     "surface_std_over_dx", "surface_range_over_dx", "surface_drop_over_dx", "n_outside_tank"),
 }
 MEASURES["still-water-perturbed"] = MEASURES["hydrostatic"]
-SHIFTING_SCHEMES = ("wcsph", "constrained")      # both integrators apply shifting (consph.shifting)
+SHIFTING_SCHEMES = ("wcsph", "constrained")      # both integrators apply shifting (consph.sph.shifting)
 # runs left out, with the measurement that left them out (a collapsing dt now stops a run: none)
 SKIP = {}
 

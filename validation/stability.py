@@ -3,7 +3,7 @@
     NUMBA_NUM_THREADS=1 python validation/stability.py [--cases dam-break,taylor-green]
                                                        [--resolutions 20] [--runs 7] [--out DIR]
 
-For each case and scheme, consph.stability bisects the largest stable cfl in [0.05, 1] and,
+For each case and scheme, consph.run.stability bisects the largest stable cfl in [0.05, 1] and,
 for WCSPH, the smallest stable c0_factor in [1, the case default] at the default cfl, each
 with 7 runs to the case's default t_end (dam break: T = t sqrt(2 g / a) = 3.5, the collapse,
 the surge along the floor and the run-up at the downstream wall from T ~ 2.6; Taylor-Green:
@@ -13,7 +13,7 @@ the searched value) and the trial runs under CASE-SCHEME/trials/.
 
 Row spacing: the trials set output_dT = 0.5 (dam break) and output_dt = 0.5 s (Taylor-Green), see
 OVERRIDES.  Step comparison: mean step dt_mean = t_end / n_steps in the WCSPH acoustic unit
-tau = h / (c0 + u_ref), c0 = c0_factor u_ref at the case default (consph.stability).
+tau = h / (c0 + u_ref), c0 = c0_factor u_ref at the case default (consph.run.stability).
 """
 import argparse
 import json
@@ -27,7 +27,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from consph.cases import CASES
-from consph.stability import markdown, stability
+from consph.run.stability import markdown, stability
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCHEMES = ("wcsph", "constrained")
@@ -117,7 +117,7 @@ def main(argv=None):
     figure(results, os.path.join(a.out, "stability.png"))
     with open(os.path.join(a.out, "table.md"), "w") as f:
         f.write("# Stability maps\n\n" + markdown(results) + "\n")
-        f.write("Stable: the run reaches t_end without a failed check (consph.diagnostics; density bound = the "
+        f.write("Stable: the run reaches t_end without a failed check (consph.schemes.diagnostics; density bound = the "
                 "case's rho_err_bound). C_ac = dt_mean (c0 + u_ref) / h with the case's default c0_factor; "
                 "dt_mean = t_end / n_steps of the largest stable trial.\n\n")
         if line:

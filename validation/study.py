@@ -1,7 +1,7 @@
 """Shared part of the validation scripts: run a case's documented sweep, write its tables.
 
 Each ``validation/<case>.py`` names its defaults and calls :func:`main`.  The runs go
-through :func:`consph.sweep.run_sweep` into ``validation/results/<case>/`` (``runs/``,
+through :func:`consph.run.sweep.run_sweep` into ``validation/results/<case>/`` (``runs/``,
 ``sweep.csv``, the sweep figures), so an interrupted study resumes without redoing
 finished runs.  :func:`main` then writes ``table.md`` (the speed-against-error table,
 the fitted orders and the equal-error comparison of the schemes) and ``summary.json``
@@ -14,9 +14,9 @@ import os
 
 import numpy as np
 
-from consph.cli import parse_sets, parse_sweeps
-from consph.sweep import run_sweep
-from consph.sweep_figures import fit_power
+from consph.run.cli import parse_sets, parse_sweeps
+from consph.run.sweep import run_sweep
+from consph.analysis.figures import fit_power
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -175,7 +175,7 @@ def main(case, argv=None, resolutions="10,20,40,80", schemes="wcsph,constrained"
                      t_end=a.t_end, out=out, jobs=a.jobs)
     for r in rows:
         try:
-            from consph.sweep import run_dir
+            from consph.run.sweep import run_dir
             spec = {k: r[k] for k in ["scheme", "resolution"] + list(parse_sweeps(a.sweep))}
             r["run_dir"] = run_dir(out, spec)
             m = json.load(open(os.path.join(r["run_dir"], "metrics.json")))

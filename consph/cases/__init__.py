@@ -1,9 +1,9 @@
 """Registry of cases: ``CASES[name]`` is a :class:`~consph.cases.base.Case`."""
-from ..errors import ParameterError
-from .channel import Couette, Poiseuille
-from .dambreak import FrontPreset, ImpactPreset
-from .tank import Hydrostatic, StillWaterPerturbed
-from .taylorgreen import TaylorGreen
+from consph.errors import ParameterError
+from consph.cases.channel import Couette, Poiseuille
+from consph.cases.dambreak import FrontPreset, ImpactPreset
+from consph.cases.tank import Hydrostatic, StillWaterPerturbed
+from consph.cases.taylorgreen import TaylorGreen
 
 CASES = {c.name: c for c in (Poiseuille(), Couette(), FrontPreset(), ImpactPreset(), TaylorGreen(),
                              Hydrostatic(), StillWaterPerturbed())}

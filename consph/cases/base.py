@@ -2,9 +2,9 @@
 import dataclasses
 from dataclasses import dataclass, fields
 
-from ..errors import ParameterError, check_range
-from ..kernels import get_kernel
-from ..scene import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity,
+from consph.errors import ParameterError, check_range
+from consph.sph.kernels import get_kernel
+from consph.sph.scene import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity,
                      Shifting, Viscosity, Walls)
 
 
@@ -16,12 +16,12 @@ class CaseParams:
     c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)
     alpha: Monaghan artificial viscosity
     delta: delta-SPH coefficient   diffusion: its form (molteni, antuono)
-    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3, see consph.constrained)
+    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3, see consph.schemes.constrained.integrator)
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
     max_iter, velocity, qp_solver, precond, compliance, proximal: constrained scheme
-        (consph.constrained.ConstrainedParams validates them)
+        (consph.schemes.constrained.integrator.ConstrainedParams validates them)
     """
     kernel: str = "cubic_spline"
     h_factor: float = 1.3

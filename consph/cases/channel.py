@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import analytic
-from ..errors import check_range
-from ..kernels import get_kernel
-from ..particles import MOVING_WALL, WALL
-from ..scene import BodyForce, SceneBuilder, Shifting, Viscosity, Walls
-from .base import Case, CaseParams
+from consph.analysis import analytic
+from consph.errors import check_range
+from consph.sph.kernels import get_kernel
+from consph.sph.particles import MOVING_WALL, WALL
+from consph.sph.scene import BodyForce, SceneBuilder, Shifting, Viscosity, Walls
+from consph.cases.base import Case, CaseParams
 
 L = 1e-3
 RHO0 = 1000.0

@@ -49,12 +49,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import check_range
-from ..kernels import get_kernel
-from ..particles import WALL
-from ..scene import SceneBuilder
-from .base import Case, CaseParams, free_surface_terms
-from .dambreak_io import compare_front, compare_pressure, draw_histories, draw_snapshots, load_reference
+from consph.errors import check_range
+from consph.sph.kernels import get_kernel
+from consph.sph.particles import WALL
+from consph.sph.scene import SceneBuilder
+from consph.cases.base import Case, CaseParams, free_surface_terms
+from consph.cases.dambreak_io import compare_front, compare_pressure, draw_histories, draw_snapshots, load_reference
 
 G, RHO0 = 9.81, 1000.0
 

@@ -26,7 +26,7 @@ fluid particles below y_s - 3h, y_s the measured surface height:
 - ``p_err_rowavg_max_below3h``: max over rows (bins dx high) of |mean p - mean p_ref|,
   the row-averaged variant that removes particle-scale noise (e.g. a checkerboard);
 - ``p_err_filtered_max_below3h``: max_a |p_f(y_a) - p_ref(y_a)| / (rho0 g H) with p_f the
-  linear moving-least-squares fit of the pressure (consph.pressure_filter), which keeps
+  linear moving-least-squares fit of the pressure (consph.analysis.pressure_filter), which keeps
   linear fields and filters the multipliers' checkerboard null mode (it exerts no force);
   ``p_err_filtered_rms_below3h`` and ``p_err_filtered_rowavg_max_below3h`` likewise;
 - ``Ek_over_Ep``: kinetic energy over the column's potential energy rho0 g H^2 L / 2;
@@ -39,7 +39,7 @@ fluid particles below y_s - 3h, y_s the measured surface height:
 WCSPH defaults: c0 = 10 sqrt(g H), alpha = 0.1, delta = 0 (reasons in TankParams).
 The constrained scheme's constraint rho / rho0_c - 1 <= 0 uses rho0_c = the summation
 density of the most interior fluid particle of the initial lattice
-(consph.constraints.reference_density; 999.947 kg/m^3 at N = 20, cubic spline, h = 1.3 dx;
+(consph.schemes.constrained.constraints.reference_density; 999.947 kg/m^3 at N = 20, cubic spline, h = 1.3 dx;
 ``rho0_constraint`` in metrics.json params); its pressure is lam rho0_c / m.  The
 reference rho0 g (H - y) uses the nominal rho0 = 1000 kg/m^3, the mass per particle.
 Resolution 20 by default: to T = 50 one thread took 30-54 s (WCSPH) and 67-90 s
@@ -62,7 +62,7 @@ wall time (s, beside one other job)         27       36
 The constrained row-averaged maxima are the floor row (raw: the first fluid row -6.9 %,
 the first wall layer +15 %, the null component they share; filtered 1.8 %; every other
 row within 0.3 %); no wall penetration.  The constrained scheme applies the declared
-artificial viscosity with c = c0_factor u_ref (consph.constrained.ConstrainedParams.av_speed),
+artificial viscosity with c = c0_factor u_ref (consph.schemes.constrained.integrator.ConstrainedParams.av_speed),
 the same numerical viscosity as WCSPH.  Without it (before commit "constrained: apply the
 declared artificial viscosity") the still column never came to rest: from rest at
 hydrostatic pressure, E_kin / E_pot grew at ~20 /s, about sqrt(g / dx), to a plateau of
@@ -87,13 +87,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import analytic
-from ..errors import RunFailed, check_range
-from ..kernels import get_kernel
-from ..particles import WALL, lattice
-from ..pressure_filter import filtered_pressure
-from ..scene import FreeSurface, Gravity, SceneBuilder, Walls
-from .base import Case, CaseParams, free_surface_terms
+from consph.analysis import analytic
+from consph.errors import RunFailed, check_range
+from consph.sph.kernels import get_kernel
+from consph.sph.particles import WALL, lattice
+from consph.analysis.pressure_filter import filtered_pressure
+from consph.sph.scene import FreeSurface, Gravity, SceneBuilder, Walls
+from consph.cases.base import Case, CaseParams, free_surface_terms
 
 G, RHO0 = 9.81, 1000.0
 DEPTH, TANK_L, TANK_H = 0.9, 2.0, 1.0
@@ -109,7 +109,7 @@ class TankParams(CaseParams):
     applied alpha) 6.6 % / 2.4e-4 against 3.6 % / 2.6e-4.
 
     WCSPH defaults, measured at N = 20 to T = 50 (c0 = 10 sqrt(g H)):
-    delta = 0 (no delta-SPH): the Molteni & Colagrossi (2009) term (consph.pairs) drives
+    delta = 0 (no delta-SPH): the Molteni & Colagrossi (2009) term (consph.sph.pairs) drives
     the density towards uniform, removing the hydrostatic density gradient near the floor:
     with delta = 0.1 the bottom rows' pressure fell 6 % low by T = 5 and 15 % by T = 28,
     when particles reached the floor (Antuono et al. 2012 add a hydrostatic correction,
@@ -228,7 +228,7 @@ class Tank(Case):
         ys = float(np.mean(top))
         pr = sim.pressure()
         pmax, prms, prow = self.pressure_errors(sim, ys, pr[:sim.nf])
-        # consph.pressure_filter: the linear-MLS fit, exact for linear fields, filters the
+        # consph.analysis.pressure_filter: the linear-MLS fit, exact for linear fields, filters the
         # multipliers' null modes (no force)
         fmax, frms, frow = self.pressure_errors(sim, ys, filtered_pressure(sim, pr))
         ek, ep = self.energies(sim)

@@ -2,7 +2,7 @@
 
 Taylor & Green (1937): u = -U e^{-b t} cos(2 pi x) sin(2 pi y),
 v = U e^{-b t} sin(2 pi x) cos(2 pi y), b = 8 pi^2 / Re, Re = U L / nu (so nu = 1 / Re),
-p = -rho0 U^2 / 4 e^{-2 b t} (cos 4 pi x + cos 4 pi y) (consph.analytic).  Resolution N =
+p = -rho0 U^2 / 4 e^{-2 b t} (cos 4 pi x + cos 4 pi y) (consph.analysis.analytic).  Resolution N =
 particles per side of the square, a cell-centred lattice with dx = 1 / N, periodic in x
 and y, no walls; only viscosity is declared (Morris et al. 1997 form by default).  The
 particles start on the lattice with the exact velocity and pressure of t = 0.
@@ -32,7 +32,7 @@ it acts as a background pressure in both.
 
 WCSPH defaults: c0 = 10 U (Mach 0.1, density variations ~ Ma^2 = 1 %), no artificial
 viscosity (it adds a dissipation that spoils the decay rate), no delta-SPH.  Particle
-shifting (``--set shifting=true``, consph.shifting) is applied by both integrators (the
+shifting (``--set shifting=true``, consph.sph.shifting) is applied by both integrators (the
 constrained one before its projections); here its speed scale defaults to "global",
 D = A h U dt (``shifting_scale``, ``shifting_A``).
 
@@ -88,11 +88,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import analytic
-from ..errors import ParameterError, check_range
-from ..neighbours import Box, build
-from ..scene import DensityDiffusion, SceneBuilder, Shifting, Viscosity
-from .base import Case, CaseParams
+from consph.analysis import analytic
+from consph.errors import ParameterError, check_range
+from consph.sph.neighbours import Box, build
+from consph.sph.scene import DensityDiffusion, SceneBuilder, Shifting, Viscosity
+from consph.cases.base import Case, CaseParams
 
 U, L, RHO0 = 1.0, 1.0, 1.0
 
@@ -112,7 +112,7 @@ class TaylorGreenParams(CaseParams):
     output_dt: spacing (s) of the rows of timeseries.csv.
     p_background: added to the initial pressure (rho0 U^2; see the module docstring).
     shifting_A, shifting_scale: the coefficient A and the speed of the shifting distance
-    (consph.shifting): "global" (default here), D = A h U dt, or "local" (Lind et al. 2012),
+    (consph.sph.shifting): "global" (default here), D = A h U dt, or "local" (Lind et al. 2012),
     D = A h |v_a| dt, which vanishes at the stagnation points.  A = 6 (default here), the top
     of Lind et al.'s range, gave the smallest errors at N = 50 (module docstring table).
     tol: the constrained scheme's density tolerance, 1e-2 here (1e-3 elsewhere).  Measured at

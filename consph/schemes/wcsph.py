@@ -18,16 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import timestep
-from .boundaries import extrapolate_walls
-from .diagnostics import check_state
-from .eos import Tait, density_from_pressure, pressure_from_density
-from .errors import check_range
-from .integrate import correct, max_norm, predict
-from .neighbours import VerletList
-from .rates import declared_terms, ramp_body, density_gradient, fluid_rates, viscous_eigenvalue
-from .scene import ArtificialViscosity, DensityDiffusion, Shifting, Walls
-from .shifting import shift
+from consph.schemes import timestep
+from consph.sph.boundaries import extrapolate_walls
+from consph.schemes.diagnostics import check_state
+from consph.sph.eos import Tait, density_from_pressure, pressure_from_density
+from consph.errors import check_range
+from consph.schemes.integrate import correct, max_norm, predict
+from consph.sph.neighbours import VerletList
+from consph.sph.rates import declared_terms, ramp_body, density_gradient, fluid_rates, viscous_eigenvalue
+from consph.sph.scene import ArtificialViscosity, DensityDiffusion, Shifting, Walls
+from consph.sph.shifting import shift
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class WCSPHParams:
 
     c0 : sound speed (m/s), > 0        gamma : Tait exponent (7 for water)
     cfl : acoustic Courant number C in (0, 1]
-    dt : forced time step (s) or None (adaptive, min of the limits of consph.timestep)
+    dt : forced time step (s) or None (adaptive, min of the limits of consph.schemes.timestep)
     rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
     skin : Verlet skin as a fraction of the kernel support, >= 0
     """
@@ -57,7 +57,7 @@ class WCSPHParams:
 
 
 class WCSPH:
-    """The integrator; owns the state (``x, v, rho, p``) of a :class:`~consph.scene.Scene`."""
+    """The integrator; owns the state (``x, v, rho, p``) of a :class:`~consph.sph.scene.Scene`."""
 
     name = "wcsph"
 

@@ -1,9 +1,9 @@
 """Stability maps: the largest stable CFL number of a case and scheme, and for WCSPH the
 smallest stable c0_factor, by bisection over short runs (``consph stability``).
 
-A trial is one :func:`consph.simulate.run_case` run to ``t_end`` with one parameter
+A trial is one :func:`consph.run.simulate.run_case` run to ``t_end`` with one parameter
 changed; it is *stable* when it reaches t_end without :class:`~consph.errors.RunFailed`
-(the checks of :mod:`consph.diagnostics`: nan, escaped, penetration, density, and the
+(the checks of :mod:`consph.schemes.diagnostics`: nan, escaped, penetration, density, and the
 constrained scheme's "constraint solve").  The search assumes that stability is monotone
 in the parameter (every trial is kept, so a map shows where it is not):
 
@@ -14,7 +14,7 @@ in the parameter (every trial is kept, so a map shows where it is not):
    ratio shrinks to (hi/lo)^(1/2^(runs-2)) (cfl in [0.05, 1], 7 runs: 10 %).
 
 Time steps are compared in the WCSPH acoustic unit tau = h / (c0 + u_ref), c0 = c0_factor
-u_ref with the case's default c0_factor (consph.timestep: WCSPH dt = cfl h / (c0 + |v|max)),
+u_ref with the case's default c0_factor (consph.schemes.timestep: WCSPH dt = cfl h / (c0 + |v|max)),
 over the mean step of a trial, dt_mean = t_end / n_steps: C_ac = dt_mean / tau.  For a WCSPH
 run C_ac is about its cfl (less while |v|max > u_ref); for the constrained scheme, whose dt is
 a flow limit cfl h / max(|v|max, u_ref) capped by the force limit 0.25 sqrt(h / |f|max), it is
@@ -22,7 +22,7 @@ the acoustic Courant number that its step would have in WCSPH.
 
 Range: cfl is searched within (0, 1], the range consph.cases.base.CaseParams admits.  A
 scheme stable at cfl = 1 is reported as stable over the whole range ("range end"): its limit
-lies beyond what can be asked for.  (A forced ``dt`` is no way round: consph.timestep.check_forced
+lies beyond what can be asked for.  (A forced ``dt`` is no way round: consph.schemes.timestep.check_forced
 refuses one above the limits at t = 0, on the dam break 0.0027 s for the constrained scheme at
 N = 20, below the 0.0082 s its adaptive step reaches at cfl = 1.)  On the dam break (N = 20,
 cfl = 1) every step of the constrained scheme is set by the force limit, not by cfl, so its
@@ -35,7 +35,7 @@ import math
 import os
 import time
 
-from .errors import ParameterError, RunFailed, check_range
+from consph.errors import ParameterError, RunFailed, check_range
 
 SEARCHES = {
     # parameter: (default range, the direction in which runs become unstable)
@@ -51,7 +51,7 @@ def _fmt(v):
 def run_trial(case, scheme, resolution, t_end, overrides, out):
     """One run; a dict with value, status ('ok' or 'failed'), check, step, t, particle, detail,
     n_steps, dt_mean, dt_max (s, ok runs), wall_s (s)."""
-    from .simulate import run_case
+    from consph.run.simulate import run_case
     t0 = time.perf_counter()
     row = {"status": "ok", "check": "", "step": None, "t": None, "particle": None, "detail": ""}
     try:
@@ -114,8 +114,8 @@ def stability(case, scheme=None, resolution=None, t_end=None, overrides=None, ru
     """The stability map of ``case`` with ``scheme``: the cfl search, and for WCSPH (``c0``) the
     c0_factor search at the cfl of ``overrides`` (or the default); writes ``stability.json`` and
     ``stability.md`` into ``out`` and returns the result dict."""
-    from .cases import get_case
-    from .simulate import get_scheme
+    from consph.cases import get_case
+    from consph.run.simulate import get_scheme
     c = get_case(case)
     params = c.Params.from_overrides(overrides)          # bad overrides fail here, before any run
     scheme = scheme or c.default_scheme

@@ -6,7 +6,7 @@ writes ``metrics.json``, ``final.npz`` and the VTU series into ``out``.  A run t
 fails keeps what it wrote and adds ``metrics.json`` with ``status: failed`` and the
 diagnostic before re-raising :class:`~consph.errors.RunFailed`.
 
-With ``checkpoint_every`` K > 0 a checkpoint (:mod:`consph.checkpoint`) is written
+With ``checkpoint_every`` K > 0 a checkpoint (:mod:`consph.run.checkpoint`) is written
 every K steps and at the end; :func:`restart_case` continues from the newest intact
 one, and gives the same final state as the uninterrupted run, bit for bit
 (tests/test_restart.py; the thread count does not matter either, tests/test_determinism.py).
@@ -21,11 +21,11 @@ import time
 
 import numpy as np
 
-from . import checkpoint
-from .cases import get_case
-from .errors import ParameterError, RunFailed, check_range
-from .io import VtkSeries, provenance, write_json, write_series, write_state
-from .wcsph import WCSPH, WCSPHParams
+from consph.run import checkpoint
+from consph.cases import get_case
+from consph.errors import ParameterError, RunFailed, check_range
+from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
+from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 
 DT_COLLAPSE = 1e-4   # a stable dt below this fraction of the largest one so far stops the run
@@ -56,7 +56,7 @@ SCHEMES = {"wcsph": make_wcsph}
 
 def get_scheme(name):
     if name == "constrained" and name not in SCHEMES:
-        from .constrained import make_constrained  # registers lazily: WCSPH runs never import it
+        from consph.schemes.constrained.integrator import make_constrained  # registers lazily: WCSPH runs never import it
         SCHEMES[name] = make_constrained
     try:
         return SCHEMES[name]
@@ -285,7 +285,7 @@ class _Run:
 def _continue_log(sim, src, dst):
     """steps.csv: keep the header and the rows up to the checkpoint's step, then append to it.
 
-    Uses the integrator's ``_log`` file handle (consph.constrained.Constrained.log_step
+    Uses the integrator's ``_log`` file handle (consph.schemes.constrained.integrator.Constrained.log_step
     opens the file for writing on its first call; here it is opened for appending).
     """
     if not hasattr(sim, "_log"):

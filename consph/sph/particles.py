@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError, check_range
+from consph.errors import ParameterError, check_range
 
 FLUID, WALL, MOVING_WALL = 0, 1, 2
 KIND_NAMES = {FLUID: "fluid", WALL: "wall", MOVING_WALL: "moving wall"}

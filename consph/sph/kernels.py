@@ -140,7 +140,7 @@ def _dw_array(kid, r, h, dim):
 
 class _Registry(dict):
     def __missing__(self, name):
-        from .errors import ParameterError
+        from consph.errors import ParameterError
         raise ParameterError("kernel", name, "one of " + ", ".join(self))
 
 

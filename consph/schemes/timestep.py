@@ -57,7 +57,7 @@ def check_forced(forced, lim):
     """ParameterError if a forced dt exceeds the smallest stability limit."""
     if forced is None:
         return
-    from .errors import ParameterError
+    from consph.errors import ParameterError
     name = min(lim, key=lim.get)
     if forced > lim[name]:
         raise ParameterError("dt", forced, f"<= the {name} stability limit {lim[name]:.4g} s")

@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .errors import ParameterError
+from consph.errors import ParameterError
 
 FIXED = ["scheme", "resolution"]
 COLUMNS = ["n_fluid", "n_wall", "n_steps", "dt_min", "dt_max", "wall_time_s", "cpu_time_s", "particle_steps_per_s",
@@ -63,8 +63,8 @@ def _same(a, b):
 
 def _one(case, spec, t_end, fixed, path):
     """Worker: run one point of the grid; returns its metrics (also on failure)."""
-    from .errors import RunFailed
-    from .simulate import run_case
+    from consph.errors import RunFailed
+    from consph.run.simulate import run_case
     overrides = dict(fixed, **{k: v for k, v in spec.items() if k not in FIXED})
     cpu0 = time.process_time()
     try:
@@ -93,7 +93,7 @@ def run_sweep(case, schemes, resolutions, sweeps=None, fixed=None, t_end=None, o
     sweeps : dict name -> list of values (swept); fixed : dict name -> value (``--set``)
     executor : a concurrent.futures.Executor, or None for local processes (``jobs`` of them)
     """
-    from .cases import get_case
+    from consph.cases import get_case
     get_case(case)
     if not schemes or not resolutions:
         raise ParameterError("--schemes/--resolutions", (schemes, resolutions), "at least one of each")
@@ -125,7 +125,7 @@ def run_sweep(case, schemes, resolutions, sweeps=None, fixed=None, t_end=None, o
             ex.shutdown()
     rows = [_row(specs[i], results[i], sweeps) for i in range(len(specs))]
     write_csv(os.path.join(out, "sweep.csv"), rows)
-    from .sweep_figures import draw_all
+    from consph.analysis.figures import draw_all
     draw_all(out, rows, case)
     return rows
 

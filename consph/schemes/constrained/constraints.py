@@ -21,7 +21,7 @@ walls and with every axis periodic, every particle is interior and the mean
 initial summation density of the fluid is used.
 
 The constraint force on fluid particle a is -(1/m_a) (J^T lam)_a, whose pair form
--(lam_a m_b / m_a + lam_b) / rho0 grad_a W_ab is :func:`consph.pairs.constraint_force`.
+-(lam_a m_b / m_a + lam_b) / rho0 grad_a W_ab is :func:`consph.sph.pairs.constraint_force`.
 
 The solvers' products do not call :func:`jt_lam` and :func:`j_u` (which evaluate the
 kernel derivative in every product): :func:`pair_gradients` stores G_jk = grad_j W_jk / rho0
@@ -43,7 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
-from .kernels import dw_q, norm, w_q
+from consph.sph.kernels import dw_q, norm, w_q
 
 
 @njit(cache=True, parallel=True)
@@ -173,7 +173,7 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
 
     (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik over the moving rows
     i < nf; ``lam`` covers the constraint rows (fluid, then walls when they are
-    constraints; lam_k = 0 beyond): the pair form of consph.pairs.constraint_force times -m_i.
+    constraints; lam_k = 0 beyond): the pair form of consph.sph.pairs.constraint_force times -m_i.
     """
     c = norm(kid, dim, h) / h
     rmax = support * h

@@ -1,7 +1,7 @@
 """Constrained (Lagrange-multiplier) incompressible SPH on the seed's predictor-corrector.
 
 The density constraints sigma_j = rho_j / rho0 - 1 = 0 of every fluid particle
-(Ellero, Serrano & Espanol 2007, Eq. 20; see :mod:`consph.constraints`) are
+(Ellero, Serrano & Espanol 2007, Eq. 20; see :mod:`consph.schemes.constrained.constraints`) are
 enforced by multipliers lam_j whose force on particle i is
 -(1/m_i) sum_j lam_j grad_i sigma_j (Ellero et al. 2007, Eq. 21; Bodin, Lacoursiere
 & Servin 2012, Sec. 3).  One step:
@@ -10,7 +10,7 @@ enforced by multipliers lam_j whose force on particle i is
 2. RATES       f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n)   (constraint force with lam^n)
 3. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n)
 3b. SHIFT      optional (scene declares Shifting): r^{n+1} -= D grad C, v^{n+1} += dr . grad v
-               (Lind et al. 2012, consph.shifting), before the projections, so that the
+               (Lind et al. 2012, consph.sph.shifting), before the projections, so that the
                position projection ends with max |sigma| <= tol and the velocity projection
                with J v = 0 on the shifted particles (tests/test_shifting.py)
 4. SOLVE       (a) positions: r' = r^{n+1} + sum_j Omega_ij dlam_j,
@@ -26,10 +26,10 @@ both increments vanish and its pressure is not applied twice.  After (b) f^n is
 updated to carry lam^{n+1}.
 
 The projections (a) and (b), their measured design choices, the free surface and the
-periodic mean mode are documented in :mod:`consph.projection`.
+periodic mean mode are documented in :mod:`consph.schemes.constrained.solver`.
 
 Pressure.  Comparing the constraint force -(lam_a m_b / m_a + lam_b)/rho0 grad_a W_ab
-(consph.pairs.constraint_force) with the SPH pressure force
+(consph.sph.pairs.constraint_force) with the SPH pressure force
 -m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab at rho = rho0 gives
 p_j = lam_j rho0 / m_j (Pa); wall pressures are the wall multipliers with a free
 surface, else extrapolated from the fluid (Adami, Hu & Adams 2012, Eq. 27).  In fully
@@ -52,19 +52,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import timestep
-from .boundaries import extrapolate_walls
-from .constraints import density, reference_density
-from .diagnostics import check_state
-from .errors import ParameterError, check_range
-from .integrate import correct, max_norm, predict
-from .neighbours import VerletList
-from .precond import AMGCache
-from .projection import Projections
-from .solvers import power_start
-from .rates import declared_terms, ramp_body, fluid_rates, viscous_eigenvalue
-from .scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Shifting, Walls
-from .shifting import shift
+from consph.schemes import timestep
+from consph.sph.boundaries import extrapolate_walls
+from consph.schemes.constrained.constraints import density, reference_density
+from consph.schemes.diagnostics import check_state
+from consph.errors import ParameterError, check_range
+from consph.schemes.integrate import correct, max_norm, predict
+from consph.sph.neighbours import VerletList
+from consph.schemes.constrained.precond import AMGCache
+from consph.schemes.constrained.solver import Projections
+from consph.schemes.constrained.solvers import power_start
+from consph.sph.rates import declared_terms, ramp_body, fluid_rates, viscous_eigenvalue
+from consph.sph.scene import ArtificialViscosity, DensityDiffusion, FreeSurface, Shifting, Walls
+from consph.sph.shifting import shift
 
 VELOCITY_MODES = ("rattle", "seed")
 QP_SOLVERS = ("auto", "osqp", "mprgp")
@@ -94,22 +94,22 @@ class ConstrainedParams:
     qp_solver : "auto", "osqp" or "mprgp" (unilateral solves)
     warm_start : warm-start the first CG solve of a step from the previous step's increment
     compliance : relative regularisation eps / mean(diag A) of the velocity solve, on the total
-        multiplier (see the module docstring), [0, 0.1]; default 1e-6 (= consph.solvers.EPS_REL)
+        multiplier (see the module docstring), [0, 0.1]; default 1e-6 (= consph.schemes.constrained.solvers.EPS_REL)
     proximal : relative proximal regularisation eps_p / mean(diag A) of the velocity solve's
-        increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 3e-4 (see consph.projection: the
+        increment, (A + eps_p I) dmu = rhs, [0, 0.1]; default 3e-4 (see consph.schemes.constrained.solver: the
         proximal point method across steps; it leaves the near-null modes of J^T where lam^n had
         them instead of chasing them).  1e-3 is faster on still water (the hydrostatic tank 41
         products per step against 47) but leaves the perturbed tank 10 times more kinetic energy
     precond : the equality solves' preconditioner: "auto" (default: Jacobi, and the additive
-        Schwarz preconditioner of consph.schwarz from a solve's SCHWARZ_AFTER-th iteration on),
+        Schwarz preconditioner of consph.schemes.constrained.schwarz from a solve's SCHWARZ_AFTER-th iteration on),
         "schwarz", "jacobi" or "amg" (smoothed aggregation on the explicit A, optional extra
-        ``amg``; consph.precond: measured not to pay, kept for the comparison).  Unilateral
+        ``amg``; consph.schemes.constrained.precond: measured not to pay, kept for the comparison).  Unilateral
         solves use Jacobi-scaled MPRGP with every choice but "amg"
     av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
         ArtificialViscosity(alpha); None: 10 u_ref.  The scheme has no sound speed: with
         c = c0_factor u_ref (make_constrained) it carries the same numerical viscosity
         nu = alpha c h / (2 (d + 2)) as WCSPH (Monaghan 1992, Eq. 4.2, set equal to the
-        2 (d + 2) laminar form of consph.pairs.laminar_viscosity at rho_a = rho_b)
+        2 (d + 2) laminar form of consph.sph.pairs.laminar_viscosity at rho_a = rho_b)
     surface_deficit : None (default): with a free surface every row is unilateral.  A number in
         (0, 1]: a fluid row is unilateral only where sigma < -surface_deficit (a kernel deficit,
         the surface) and an equality inside the fluid; wall rows stay unilateral.  Measured with
@@ -162,7 +162,7 @@ class ConstrainedParams:
         if self.precond not in PRECONDITIONERS:
             raise ParameterError("precond", self.precond, "one of " + ", ".join(PRECONDITIONERS))
         if self.precond == "amg":
-            from .precond import require_pyamg
+            from consph.schemes.constrained.precond import require_pyamg
             require_pyamg()
         if self.qp_solver not in QP_SOLVERS:
             raise ParameterError("qp_solver", self.qp_solver, "one of " + ", ".join(QP_SOLVERS))
@@ -171,7 +171,7 @@ class ConstrainedParams:
 class Constrained(Projections):
     """The constrained integrator; owns the state (``x, v, rho, p``) of a Scene.
 
-    Same interface as :class:`consph.wcsph.WCSPH`.  ``lam`` (N + 1,) holds the
+    Same interface as :class:`consph.schemes.wcsph.WCSPH`.  ``lam`` (N + 1,) holds the
     multipliers (J, per metre of depth in 2D; 0 for wall rows) and, last, the
     constraint rest density rho0 (kg/m^3), the layout fluid_rates expects.
     """

@@ -1,11 +1,11 @@
 """A scene: particles, domain, kernel and the physics terms it declares.
 
-Only the declared terms are compiled into RATES (see :mod:`consph.rates`): a
+Only the declared terms are compiled into RATES (see :mod:`consph.sph.rates`): a
 periodic channel declares no gravity, no free surface and pays for neither.
 
 Example (a 2D column in a box, in the README)::
 
-    from consph import scene as sc
+    from consph.sph import scene as sc
     b = sc.SceneBuilder(dim=2, dx=0.01, rho0=1000.0)
     b.add_block([0, 0], [0.2, 0.4])
     b.add_wall_box([0, 0], [0.6, 0.5], layers=3)        # walls around the tank
@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ParameterError, check_range
-from .kernels import Kernel, get_kernel
-from .neighbours import Box, build
-from .particles import FLUID, WALL, Particles, lattice, polyline_layers
+from consph.errors import ParameterError, check_range
+from consph.sph.kernels import Kernel, get_kernel
+from consph.sph.neighbours import Box, build
+from consph.sph.particles import FLUID, WALL, Particles, lattice, polyline_layers
 
 
 VISCOSITY_FORMS = ("monaghan", "morris")
@@ -89,7 +89,7 @@ class DensityDiffusion:
     form = "molteni": Molteni & Colagrossi (2009, Eq. 9), psi_ab = 2 (rho_b - rho_a) r_ba / r^2;
     "antuono": Antuono et al. (2010, Eqs. 4-5), the same with the renormalised density gradient
     subtracted, zero for a linear (hydrostatic) density field also at a free surface (see
-    consph/pairs.py and consph.rates.density_gradient).
+    consph/pairs.py and consph.sph.rates.density_gradient).
     """
     delta: float
     form: str = "molteni"
@@ -112,7 +112,7 @@ class FreeSurface:
 
 @dataclass(frozen=True)
 class Shifting:
-    """Particle shifting (consph.shifting), A in (0, 6]; no free surface.  scale "local":
+    """Particle shifting (consph.sph.shifting), A in (0, 6]; no free surface.  scale "local":
     D = A h |v_a| dt (Lind et al. 2012); "global": D = A h u_ref dt (Xu et al. 2009)."""
     A: float = 2.0
     scale: str = "local"
@@ -123,7 +123,7 @@ class Shifting:
             raise ParameterError("shifting.scale", self.scale, "'local' or 'global'")
 
     def speed(self, u_ref):
-        """The u_global argument of consph.shifting.shift: -1 (local) or u_ref (m/s)."""
+        """The u_global argument of consph.sph.shifting.shift: -1 (local) or u_ref (m/s)."""
         return float(u_ref) if self.scale == "global" else -1.0
 
 
@@ -137,7 +137,7 @@ class Scene:
     particles : Particles  initial state, fluid first
     box : Box              domain and periodic axes
     dx, h : float          lattice spacing and smoothing length (m)
-    kernel : Kernel        from consph.kernels.KERNELS
+    kernel : Kernel        from consph.sph.kernels.KERNELS
     rho0 : float           rest density (kg/m^3)
     u_ref : float          reference velocity of the flow (m/s)
     terms : tuple          declared physics terms (instances of TERMS)
@@ -273,7 +273,7 @@ class SceneBuilder:
         return self.add_particles(x[~inside], kind, v)
 
     def add_wall_polyline(self, points, layers, side=1.0, kind=WALL, v=None):
-        """2D wall layers along a polyline (see consph.particles.polyline_layers)."""
+        """2D wall layers along a polyline (see consph.sph.particles.polyline_layers)."""
         return self.add_particles(polyline_layers(points, self.dx, layers, side), kind, v)
 
     def build(self, box, periodic, terms, h_factor, kernel, u_ref, name="scene"):

@@ -7,10 +7,10 @@ step count, holding
   the archive, scalars and dicts in the JSON header), read generically with
   ``getattr`` so that a renamed attribute fails loudly (:class:`CheckpointError`)
   instead of restarting from a silently different state;
-- the neighbour lists' build history (:meth:`consph.neighbours.VerletList.state`):
+- the neighbour lists' build history (:meth:`consph.sph.neighbours.VerletList.state`):
   the CSR order, and with it the rounding of every neighbour sum, is a function of
   the positions at the last build;
-- the time loop of :mod:`consph.simulate` (output-time index, dts, timeseries rows,
+- the time loop of :mod:`consph.run.simulate` (output-time index, dts, timeseries rows,
   snapshots, VTU series, measured errors, wall time) and the resolved run parameters
   (case, scheme, resolution, overrides, t_end), so ``consph restart DIR`` needs
   nothing else.
@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from .errors import ParameterError
+from consph.errors import ParameterError
 
 FORMAT = 1
 KEEP = 2
@@ -63,7 +63,7 @@ def _names(sim):
         return STATE[sim.name]
     except (AttributeError, KeyError):
         raise CheckpointError(f"no checkpoint layout for scheme {getattr(sim, 'name', type(sim).__name__)!r}; "
-                              "add it to consph.checkpoint.STATE") from None
+                              "add it to consph.run.checkpoint.STATE") from None
 
 
 def _plain(o):
@@ -85,7 +85,7 @@ def capture(sim):
     for name in _names(sim) + STATIC_CHECKED:
         if not hasattr(sim, name):
             raise CheckpointError(f"{type(sim).__name__} has no attribute {name!r} listed in "
-                                  f"consph.checkpoint.STATE[{sim.name!r}] (renamed?)")
+                                  f"consph.run.checkpoint.STATE[{sim.name!r}] (renamed?)")
         val = getattr(sim, name)
         if isinstance(val, np.ndarray):
             arrays["sim__" + name] = val

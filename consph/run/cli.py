@@ -1,7 +1,7 @@
 """Command line (conventions.md): ``consph cases``, ``consph run CASE ...``, ``consph restart DIR ...``,
-``consph sweep CASE ...`` and ``consph stability CASE ...`` (consph.stability).
+``consph sweep CASE ...`` and ``consph stability CASE ...`` (consph.run.stability).
 
-Thin: it parses, calls :func:`consph.simulate.run_case`, and maps errors to exit
+Thin: it parses, calls :func:`consph.run.simulate.run_case`, and maps errors to exit
 statuses (2 bad input, 1 failed run, 0 otherwise).
 """
 import argparse
@@ -13,7 +13,7 @@ import sys
 for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from .errors import ParameterError, RunFailed
+from consph.errors import ParameterError, RunFailed
 
 
 def parse_value(text):
@@ -87,14 +87,14 @@ def main(argv=None):
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "cases":
-            from .cases import CASES
+            from consph.cases import CASES
             for c in CASES.values():
                 print(f"{c.name:18s} {c.description} [default scheme {c.default_scheme}]")
             return 0
         if args.cmd == "stability":
             return _stability(args)
         if args.cmd == "sweep":
-            from .sweep import executor_from_spec, run_sweep
+            from consph.run.sweep import executor_from_spec, run_sweep
             try:
                 res = [int(r) for r in args.resolutions.split(",")]
             except ValueError:
@@ -107,15 +107,15 @@ def main(argv=None):
                       f"{r['headline_error']} = {float(r['headline_value']):.4g}")
             return 0
         if args.cmd == "restart":
-            from .checkpoint import CheckpointError
-            from .simulate import restart_case
+            from consph.run.checkpoint import CheckpointError
+            from consph.run.simulate import restart_case
             try:
                 m = restart_case(args.dir, t_end=args.t_end, out=args.out, quiet=args.quiet)
             except CheckpointError as exc:
                 print(f"consph: error: {exc}", file=sys.stderr)
                 return 2
         else:
-            from .simulate import run_case
+            from consph.run.simulate import run_case
             m = run_case(args.case, scheme=args.scheme, resolution=args.resolution, t_end=args.t_end,
                          out=args.out, overrides=parse_sets(args.set), quiet=args.quiet,
                          checkpoint_every=args.checkpoint_every)
@@ -132,7 +132,7 @@ def main(argv=None):
         return 1
 
 
-# --- consph stability CASE --scheme S (consph.stability) -------------------------------------
+# --- consph stability CASE --scheme S (consph.run.stability) -------------------------------------
 def _stability_parser(sub):
     st = sub.add_parser("stability", help="bisect the largest stable cfl (and, WCSPH, the smallest c0_factor)")
     st.add_argument("case")
@@ -160,7 +160,7 @@ def _pair(name, text):
 
 def _stability(args):
     """Exit status 0 with a map, 1 when no trial of the cfl search was stable."""
-    from .stability import markdown, stability
+    from consph.run.stability import markdown, stability
     res = stability(args.case, scheme=args.scheme, resolution=args.resolution, t_end=args.t_end,
                     overrides=parse_sets(args.set), runs=args.runs, cfl_range=_pair("--cfl-range", args.cfl_range),
                     c0_range=_pair("--c0-range", args.c0_range), c0=not args.no_c0, out=args.out,

@@ -2,7 +2,7 @@
 
 Each momentum term returns the scalar ``s`` with dv_a/dt += s grad_a W_ab, where
 grad_a W_ab = F_ab r_ab, F_ab = (dW/dr) / r_ab and r_ab = r_a - r_b.  Each density
-term returns its contribution to drho_a/dt given F_ab.  :mod:`consph.rates` lifts
+term returns its contribution to drho_a/dt given F_ab.  :mod:`consph.sph.rates` lifts
 them into neighbour sums; none of them knows about indices.
 
 References

@@ -36,7 +36,7 @@ References
 import numpy as np
 from numba import njit
 
-from .errors import RunFailed
+from consph.errors import RunFailed
 
 NAN, ESCAPED, PENETRATION, DENSITY = 1, 2, 3, 4
 PENETRATION_COVERAGE = 0.95  # wall coverage above which a fluid particle is inside the wall (module docstring)

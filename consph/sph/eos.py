@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .errors import check_range
+from consph.errors import check_range
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ References
 import numpy as np
 from numba import njit, prange
 
-from .eos import tait_density
-from .kernels import norm, w_q
-from .neighbours import pair_vector
+from consph.sph.eos import tait_density
+from consph.sph.kernels import norm, w_q
+from consph.sph.neighbours import pair_vector
 
 
 @njit(cache=True, parallel=True)

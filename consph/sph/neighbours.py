@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .errors import ParameterError, check_range
+from consph.errors import ParameterError, check_range
 
 
 class NeighbourList:
@@ -335,7 +335,7 @@ class VerletList:
             self.nl.mark_stale(x, self.box)
         return self.nl
 
-    # --- checkpoint / restart (consph.checkpoint) ----------------------------------
+    # --- checkpoint / restart (consph.run.checkpoint) ----------------------------------
     def state(self):
         """What rebuilds the same lists: positions of the last build (N x dim, m) or None, and the build count."""
         return (None if self._x0 is None else self._x0.copy()), self.n_builds

@@ -1,4 +1,4 @@
-"""The two projections of the constrained step (stage 4 of :mod:`consph.constrained`).
+"""The two projections of the constrained step (stage 4 of :mod:`consph.schemes.constrained.integrator`).
 
 (a) Linearising sigma(r') = sigma(r^{n+1}) + J (r' - r^{n+1}) = sigma - A dlam with
 A = (dt^2/2) J M^-1 J^T gives A dlam = sigma; Gauss-Newton iterations re-evaluate
@@ -23,7 +23,7 @@ divergence is reversed (approach turns into separation), not removed
 
 Free surfaces (scene.has(FreeSurface)): the constraints are unilateral, sigma <= 0,
 lam >= 0, lam_j sigma_j = 0, a bound-constrained QP in the total multiplier (see
-:mod:`consph.solvers`), and the wall particles carry constraints too (their density,
+:mod:`consph.schemes.constrained.solvers`), and the wall particles carry constraints too (their density,
 fluid and wall neighbours counted, may not exceed rho0), so their multipliers are the
 wall pressure; they start from the wall pressure of the initial fluid pressure
 (Adami et al. 2012, Eq. 27) where the wall row is active, which halves the first
@@ -45,7 +45,7 @@ not help; neither did the velocity solve's compliance (``compliance``: the total
 multiplier regularised, (A + eps I) lam^{n+1} = A lam^n + rhs, Bodin et al. 2012,
 Sec. 4): eps lam stays below the solve tolerance up to compliance ~ 1e-3, and at
 1e-2 it removes most of the checkerboard (per-particle 16 %) but costs ten times the
-Gauss-Newton iterations.  :mod:`consph.pressure_filter` reports the pressure the fluid
+Gauss-Newton iterations.  :mod:`consph.analysis.pressure_filter` reports the pressure the fluid
 feels (null mode removed).
 
 Drift.  The velocity projection makes J v'' = 0 only to its tolerance (VEL_FRACTION tol), so on
@@ -63,7 +63,7 @@ steps, 163 + 50 -> 51 + 107; hydrostatic tank 1.0 + 4.5 -> 0.0 + 4.2, E_kin / E_
 unchanged (N = 40 50.3 -> 50.4, N = 80 93.6 -> 94.0; fronts 7.7 -> 6.7 %, 9.8 -> 9.6 %).
 Without the deadband (the whole compression, gains 0.2 - 1) the velocity QP chases the rough
 sigma of disordered particles: 250 - 465 velocity products per step on the 1e4 column (measured
-before the max-norm proportioning of consph.solvers).
+before the max-norm proportioning of consph.schemes.constrained.solvers).
 
 The proximal term (``proximal`` eps_p, default 3e-4 of mean(diag A)): the velocity solve
 regularises its increment, (A + eps_p I) dlam = rhs, i.e. it minimises
@@ -76,7 +76,7 @@ hence the active set, is unique.  On disordered particles those modes are many (
 column, N = 1e4, after 120 steps: 141 eigenvalues of the Jacobi-scaled A below 1e-3 on the
 active rows, the smallest 1e-5, against a largest of 3.2).  Measured (one thread), eps_p
 1e-3 / 1e-4 / 0: the still column (N = 1e4, steps 75-150, before the guarded MPRGP step of
-consph.solvers) 53 / 282 / 592 products per step; eps_p 1e-3 / 3e-4 / 1e-4 / 0: the
+consph.schemes.constrained.solvers) 53 / 282 / 592 products per step; eps_p 1e-3 / 3e-4 / 1e-4 / 0: the
 ``hydrostatic`` tank to T = 50 41 / 47 / 58 / 75 (the last before the MPRGP step) with the
 same pressure errors (filtered RMS 0.77 / 0.78 / 0.86 / 0.88 %, floor row 1.9 / 2.0 / 2.2 /
 1.8 %); the dam break (N = 40, 80), its impact (N = 40) and Taylor-Green (Re = 100) cost the
@@ -113,11 +113,11 @@ On a lattice lam carries a checkerboard component, a null vector of J^T that exe
 no force, so per-particle pressures are noisy.
 
 Preconditioning (``precond``): the equality solves use Jacobi-PCG, or the additive Schwarz
-preconditioner of :mod:`consph.schwarz` ("schwarz"; "auto", the default, builds it at the
+preconditioner of :mod:`consph.schemes.constrained.schwarz` ("schwarz"; "auto", the default, builds it at the
 step's first solve that Jacobi has not finished in SCHWARZ_AFTER iterations).  The unilateral
 solves stay Jacobi-scaled MPRGP.
 
-References: those of :mod:`consph.constrained` (Ellero et al. 2007; Bodin et al. 2012;
+References: those of :mod:`consph.schemes.constrained.integrator` (Ellero et al. 2007; Bodin et al. 2012;
 Andersen 1983; Adami et al. 2012; Lind et al. 2012), and Rockafellar, R.T. (1976), Monotone
 operators and the proximal point algorithm, SIAM J. Control Optim. 14, 877-898.
 """
@@ -126,12 +126,12 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from .constraints import density, j_pairs, j_u, minv_jt_pairs
-from .errors import RunFailed
-from .precond import active_set_qp
-from .precond import pcg as amg_pcg
-from .schwarz import Schwarz
-from .solvers import EPS_REL, Operator, cg, mprgp, osqp_solve
+from consph.schemes.constrained.constraints import density, j_pairs, j_u, minv_jt_pairs
+from consph.errors import RunFailed
+from consph.schemes.constrained.precond import active_set_qp
+from consph.schemes.constrained.precond import pcg as amg_pcg
+from consph.schemes.constrained.schwarz import Schwarz
+from consph.schemes.constrained.solvers import EPS_REL, Operator, cg, mprgp, osqp_solve
 
 OSQP_MAX_N = 100        # "auto": OSQP (explicit A) up to this many fluid particles, MPRGP above
                         # (dam break, 800 fluid: OSQP 0.35 s per step, MPRGP 0.035 s)
@@ -166,7 +166,7 @@ def _kick(nf, a, dr, out):
 
 
 class Projections:
-    """Stage 4 of :class:`consph.constrained.Constrained`: the position and velocity
+    """Stage 4 of :class:`consph.schemes.constrained.integrator.Constrained`: the position and velocity
     projections (a mixin: it reads and writes the integrator's state)."""
 
     def _residual(self, sigma, total=None):
@@ -203,7 +203,7 @@ class Projections:
         self.stats["qp_solver"] = solver
         if solver == "osqp":
             nl = self.neighbours.nl
-            from .constraints import jacobian
+            from consph.schemes.constrained.constraints import jacobian
             J = jacobian(self.nf, self.scene.kernel, self.scene.h, nl, self.m, self.rho0, self.scene.dim, self.nc)
             sol, info = osqp_solve(op.explicit(J), r + op.matvec(x0), x0=x0, eps=min(1e-10, 1e-3 * tol), lo=self._lo)
             return sol - x0, int(info.iter)

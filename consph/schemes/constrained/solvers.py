@@ -7,26 +7,26 @@ Servin 2012, Sec. 4; Ellero et al. 2007, Sec. 3)::
 
 applied matrix-free: u = M^-1 J^T lam (one gather sweep over particles), then J u
 (one gather sweep over constraints).  The kernel is evaluated once per operator:
-:func:`consph.constraints.pair_gradients` stores G_jk = grad_j W_jk / rho0 for the
-pairs within the support, and the products (:func:`consph.constraints.minv_jt_pairs`,
-:func:`consph.constraints.j_pairs`) only multiply and add (measured on the dam break,
+:func:`consph.schemes.constrained.constraints.pair_gradients` stores G_jk = grad_j W_jk / rho0 for the
+pairs within the support, and the products (:func:`consph.schemes.constrained.constraints.minv_jt_pairs`,
+:func:`consph.schemes.constrained.constraints.j_pairs`) only multiply and add (measured on the dam break,
 N = 40, 158 products per step: the solve time fell from 39 s to 17 s against kernel
 evaluations in every product).  J J^T is never formed, except for the OSQP reference
-solver of small unilateral problems and the optional multigrid (:mod:`consph.precond`).
+solver of small unilateral problems and the optional multigrid (:mod:`consph.schemes.constrained.precond`).
 
 eps: a SPOOK-like compliance regularisation (Bodin et al. 2012 regularise their
 constraints the same way), eps = eps_rel * mean(diag A), eps_rel = EPS_REL = 1e-6 by
-default (the velocity solve of consph.constrained takes its ``compliance``).  It
+default (the velocity solve of consph.schemes.constrained.integrator takes its ``compliance``).  It
 makes A positive definite when J^T has (near-)null vectors: in fully periodic
 scenes the constant vector (sum_j sigma_j cannot change to first order on a
 lattice) and the checkerboard modes (lam alternating between lattice neighbours;
 J^T lam = 0 by symmetry of the kernel gradients).  For fully periodic scenes the
 mean is also projected out of rhs, iterates and preconditioned residuals.  The
 relative error eps lam / (A lam) ~ 1e-6 is removed by the Gauss-Newton outer
-iterations of consph.constrained, which recompute the true sigma.
+iterations of consph.schemes.constrained.integrator, which recompute the true sigma.
 
 (a) equality constraints: preconditioned conjugate gradients (Hestenes & Stiefel 1952),
-    Jacobi or the additive Schwarz preconditioner of :mod:`consph.schwarz`, warm-started,
+    Jacobi or the additive Schwarz preconditioner of :mod:`consph.schemes.constrained.schwarz`, warm-started,
     stopped when max |b - A lam| <= tol_abs; a cold start (x = 0) skips the product of the
     initial residual.
 (b) unilateral constraints (free surfaces): min 1/2 lam^T A lam - s^T lam, lam >= 0,
@@ -39,7 +39,7 @@ iterations of consph.constrained, which recompute the true sigma.
     dam break (N = 40, T = 3.5) 138 products per step instead of 164, the hydrostatic tank
     44 instead of 54; the guard never fired in 43 000 expansions (dam break N = 40, impact
     N = 20, hydrostatic tank; metrics.json counts it, ``mprgp_expansions_undone``).  The
-    callers (consph.projection) pose the QP in the increment from their warm start, so MPRGP
+    callers (consph.schemes.constrained.solver) pose the QP in the increment from their warm start, so MPRGP
     starts from zero and needs no product for its first gradient, and the norm estimate
     continues the previous solve's power vector (NPOW_WARM = 1 step instead of 5 from a fixed
     start): the dam break (N = 40, T = 3.5) 121.8 products per step instead of 127.5 at tol
@@ -75,8 +75,8 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from .constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
-from .schwarz import _apply as _schwarz_apply
+from consph.schemes.constrained.constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
+from consph.schemes.constrained.schwarz import _apply as _schwarz_apply
 
 EPS_REL = 1e-6
 ABAR = 1.9             # MPRGP expansion step, x 1/||A~|| (see _mprgp)
@@ -93,7 +93,7 @@ class Operator:
     nf : int         fluid particles (the moving rows)
     nc : int or None constraint rows (default nf; N when walls carry constraints)
     kernel, h, dim   kernel, smoothing length (m), dimension
-    nl               CSR neighbour lists (consph.neighbours)
+    nl               CSR neighbour lists (consph.sph.neighbours)
     m : (N,)         masses (kg)
     rho0 : float     constraint rest density (kg/m^3)
     coef : float     dt^2 / 2 (s^2)
@@ -169,7 +169,7 @@ def _amax(a):
 
 @njit(cache=True)
 def _precondition(r, diag, sw, z):
-    """z = M^-1 r: Jacobi (``sw`` None) or additive Schwarz (``sw`` = consph.schwarz.Schwarz.args())."""
+    """z = M^-1 r: Jacobi (``sw`` None) or additive Schwarz (``sw`` = consph.schemes.constrained.schwarz.Schwarz.args())."""
     if sw is None:
         for j in range(r.size):
             z[j] = r[j] / diag[j]
@@ -233,7 +233,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
 def cg(op, b, x, tol, maxit, schwarz=None):
     """Solve op x = b in place on ``x`` (warm start); (iterations, max residual).
 
-    ``schwarz``: a consph.schwarz.Schwarz preconditioner of ``op`` (default: Jacobi)."""
+    ``schwarz``: a consph.schemes.constrained.schwarz.Schwarz preconditioner of ``op`` (default: Jacobi)."""
     b = np.array(b, dtype=np.float64)
     sw = None if schwarz is None else schwarz.args()
     it, res = _pcg(*op.args(), b, x, op.diag, float(tol), int(maxit), sw)
@@ -323,7 +323,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
             zero = False
             break
     if zero:
-        # a start from zero (the increment form of consph.projection): g = -b~, no product
+        # a start from zero (the increment form of consph.schemes.constrained.solver): g = -b~, no product
         for j in range(nf):
             g[j] = -bt[j]
             p[j] = g[j] if y[j] > ly[j] else 0.0

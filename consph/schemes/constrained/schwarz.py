@@ -1,14 +1,14 @@
 """Overlapping block-Jacobi (additive Schwarz) preconditioning of the equality solves.
 
 Why not Jacobi, and why not multigrid.  On disordered particles the operator
-A = (dt^2/2) J M^-1 J^T + eps I of :mod:`consph.solvers` has a band of small
+A = (dt^2/2) J M^-1 J^T + eps I of :mod:`consph.schemes.constrained.solvers` has a band of small
 eigenvalues that are not smooth: near-null vectors of J^T (multiplier patterns that
 exert almost no force, the checkerboard of a lattice spread out by disorder).
 Measured on the periodic box of ``benchmarks/bench_constrained.py`` (N = 1e4, after 40
 steps of a jittered Taylor-Green flow): Jacobi-PCG needs 158, 67 and 107 iterations for the
 two position and the velocity solve of a step; a two-level method with a piecewise-
 constant coarse space on 4 - 8 dx cells (exact coarse solve) needs 164 - 166, 66 - 73 and
-110 - 114 (:mod:`consph.precond` records the same failure of algebraic multigrid), while
+110 - 114 (:mod:`consph.schemes.constrained.precond` records the same failure of algebraic multigrid), while
 local exact solves do what the coarse space cannot: non-overlapping blocks of 3 x 3 to
 6 x 6 cells 42 - 53, 18 - 23, 48 - 58; the sum of two block sets shifted by half a block
 (additive Schwarz with overlap; Smith, Bjorstad & Gropp 1996, Sec. 1.3) on 6 dx blocks
@@ -201,7 +201,7 @@ def _apply(grid_ptr, bptr, brows, fptr, fval, w, r, z):
 
 
 class Schwarz:
-    """The preconditioner of an operator (consph.solvers.Operator) at row positions ``x``."""
+    """The preconditioner of an operator (consph.schemes.constrained.solvers.Operator) at row positions ``x``."""
 
     def __init__(self, op, x, dx, box, block=BLOCK, ngrids=NGRIDS):
         self.grid_ptr, self.bptr, self.brows = blocks(x[:op.nf], dx, box, block, ngrids)

@@ -1,6 +1,6 @@
 """Algebraic-multigrid preconditioning of the multiplier solves (optional extra ``amg``: pyamg).
 
-The operator A = (dt^2/2) J M^-1 J^T + eps I of :mod:`consph.solvers` is a discrete
+The operator A = (dt^2/2) J M^-1 J^T + eps I of :mod:`consph.schemes.constrained.solvers` is a discrete
 Laplacian of the multipliers in disguise: its condition number grows like N^(2/d)
 and a pressure field that spans the domain (a hydrostatic column) needs Jacobi-
 preconditioned CG iterations growing like N^0.5 in 2D.  Smoothed aggregation (Vanek,
@@ -20,7 +20,7 @@ system on the free rows by AMG-preconditioned CG, in primal-dual active-set roun
 free rows, a principal submatrix of the SPD M^-1, is SPD), and accepts the result if
 it satisfies the KKT conditions to ``tol`` (free rows feasible, the gradient of the
 rows at their bound non-negative).  Otherwise it clips to the bounds and MPRGP
-(:func:`consph.solvers.mprgp`) finishes from there, so the answer always satisfies
+(:func:`consph.schemes.constrained.solvers.mprgp`) finishes from there, so the answer always satisfies
 the same stopping test as MPRGP alone.
 
 Measured: it does not pay on this operator.  On a still column (after 3 steps, the
@@ -36,7 +36,7 @@ badly.  A geometric two-level method (piecewise-constant aggregates on 3 - 8 dx 
 coarse solve) does not know them either: measured on the disordered periodic box (N = 1e4)
 it left the iterations unchanged (164 - 166 against Jacobi's 158), and on a still column
 after 120 steps of a free-surface problem the equality solve on the active rows took 307
-against 235.  Local exact solves do: :mod:`consph.schwarz`.
+against 235.  Local exact solves do: :mod:`consph.schemes.constrained.schwarz`.
 
 References
 ----------
@@ -51,8 +51,8 @@ References
 import numpy as np
 import scipy.sparse as sp
 
-from .constraints import jacobian
-from .errors import ParameterError
+from consph.schemes.constrained.constraints import jacobian
+from consph.errors import ParameterError
 
 REBUILD_ITERS = 40        # a solve needing more CG iterations than this rebuilds the hierarchy next time
 
@@ -67,7 +67,7 @@ def require_pyamg():
 
 
 def explicit(op, scene, nl, m, rho0):
-    """coef J M^-1 J^T + eps I as CSR (nc, nc), the matrix of ``op`` (consph.solvers.Operator)."""
+    """coef J M^-1 J^T + eps I as CSR (nc, nc), the matrix of ``op`` (consph.schemes.constrained.solvers.Operator)."""
     J = jacobian(op.nmove, scene.kernel, scene.h, nl, m, rho0, scene.dim, op.nf)
     minv = np.repeat(1.0 / m[:op.nmove], scene.dim)
     A = op.coef * (J @ sp.diags(minv) @ J.T) + op.eps * sp.identity(op.nf)

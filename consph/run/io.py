@@ -12,7 +12,7 @@ def provenance():
     """Versions, git commit (when known) and thread count of this process."""
     import numba
     import scipy
-    from . import __version__
+    from consph import __version__
     try:
         import osqp
         osqp_v = getattr(osqp, "__version__", "unknown")

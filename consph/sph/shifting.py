@@ -35,7 +35,7 @@ References
 import numpy as np
 from numba import njit, prange
 
-from .kernels import dw_q, norm
+from consph.sph.kernels import dw_q, norm
 
 SCALES = ("local", "global")
 

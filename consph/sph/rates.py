@@ -1,4 +1,4 @@
-"""RATES: the one loop that lifts the pair terms of :mod:`consph.pairs` into sums.
+"""RATES: the one loop that lifts the pair terms of :mod:`consph.sph.pairs` into sums.
 
 For every fluid particle a (in parallel, each thread writing only its own rows)
 the loop visits the CSR neighbours b of a and accumulates dv_a/dt and drho_a/dt
@@ -26,9 +26,9 @@ References
 import numpy as np
 from numba import njit, prange
 
-from .kernels import dw_q, norm
-from .neighbours import pair_vector
-from .pairs import (antuono_diffusion, artificial_viscosity, constraint_force, continuity, density_diffusion,
+from consph.sph.kernels import dw_q, norm
+from consph.sph.neighbours import pair_vector
+from consph.sph.pairs import (antuono_diffusion, artificial_viscosity, constraint_force, continuity, density_diffusion,
                     laminar_viscosity, morris_viscosity, pressure_gradient)
 
 
@@ -41,9 +41,9 @@ def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, v
     ----------
     nf : int                      number of fluid particles (rows 0 .. nf-1)
     kid, h, support               kernel id, smoothing length (m), support / h
-    offsets, indices              CSR neighbour lists (see consph.neighbours)
+    offsets, indices              CSR neighbour lists (see consph.sph.neighbours)
     x, length, periodic           positions (N, dim) and the box: pair vectors r_ab are
-                                  computed here (consph.neighbours.pair_vector)
+                                  computed here (consph.sph.neighbours.pair_vector)
     v, vg : (N, dim)              velocities; wall ghost velocities in rows >= nf
     rho, p, m : (N,)              density (kg/m^3), pressure (Pa), mass (kg)
     pressure : (1,) or None       Tait pressure gradient on
@@ -181,7 +181,7 @@ def declared_terms(scene, rho0):
 
     Each is an array or None (None: not declared, pruned from RATES); mu = rho0 nu.
     """
-    from .scene import Viscosity
+    from consph.sph.scene import Viscosity
     visc = scene.term(Viscosity)
     nu = visc.nu if visc else 0.0
     mu = np.array([rho0 * nu]) if nu > 0 else None
@@ -207,7 +207,7 @@ def viscous_eigenvalue(sim, artvisc=None, iters=60):
     """
     if sim._visc is None and sim._morris is None and artvisc is None:
         return 0.0
-    from .boundaries import extrapolate_walls
+    from consph.sph.boundaries import extrapolate_walls
     s, nl, nf = sim.scene, sim.neighbours.nl, sim.nf
     k, b, dim = s.kernel, s.box, s.dim
     rng = np.random.default_rng(12345)
