@@ -13,8 +13,8 @@ wrapping, on the instance or the module, the calls below:
 - neighbours: ``sim.neighbours.update`` (Verlet check, refresh or rebuild)
 - RATES: ``sim.rates`` (EOS, pair terms; WCSPH also the density rate)
 - assembly (constrained): ``density`` and ``j_u`` (constraint values sigma and J v) and
-  ``sim._operator`` (the matrix-free operator J M^-1 J^T, built per projection)
-- solve (constrained): the rest of ``sim.solve`` (Gauss-Newton, CG / MPRGP iterations,
+  ``sim.solver.operator`` (the matrix-free operator J M^-1 J^T, built per projection)
+- solve (constrained): the rest of ``sim.solver.solve`` (Gauss-Newton, CG / MPRGP iterations,
   displacement and velocity kicks)
 - other: predictor, corrector and state checks (step total minus the stages)
 
@@ -102,7 +102,7 @@ def make(scheme, scene_name, n_target):
 
 def bench(scheme, scene_name, n_target, steps, warmup):
     """Per-step seconds of the whole step and of each stage, for one scheme, scene and size."""
-    import consph.schemes.constrained.integrator as cmod
+    import consph.schemes.constrained.solver as cmod
     sim = make(scheme, scene_name, n_target)
     dt = sim.stable_dt()
     for _ in range(warmup):
@@ -113,8 +113,8 @@ def bench(scheme, scene_name, n_target, steps, warmup):
     if scheme == "constrained":
         for name in ("density", "j_u"):
             sw.wrap(cmod, name, "assembly")
-        sw.wrap(sim, "_operator", "assembly")
-        sw.wrap(sim, "solve", "solve")
+        sw.wrap(sim.solver, "operator", "assembly")
+        sw.wrap(sim.solver, "solve", "solve")
     per_step = []
     for _ in range(steps):
         sw.total = {}
@@ -130,7 +130,7 @@ def bench(scheme, scene_name, n_target, steps, warmup):
     # delayed does not count, and the shares of one step add up to 100 %
     out = dict(sorted(per_step, key=lambda p: p["step_s"])[len(per_step) // 2])
     total = out.pop("step_s")
-    it = getattr(sim, "stats", {})
+    it = sim.summary().get("constraint_solver", {})
     return dict(scheme=scheme, scene=scene_name, N=sim.nf, dt=dt, step_s=total, us_ps=1e6 * total / sim.nf,
                 iters=(it.get("cg_iters", 0) + it.get("vel_iters", 0)) / max(sim.n_steps, 1) if it else float("nan"),
                 **out)

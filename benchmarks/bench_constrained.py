@@ -39,18 +39,23 @@ Usage::
         [--warmup 40] [--tol 1e-3] [--precond auto] [--proximal 3e-4]
 """
 import argparse
+import os
 import statistics
+import sys
 import time
 
 import numba
 import numpy as np
 
-from consph.cases.tank import still_column
 from consph.sph import scene as sc
 from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
 from consph.schemes.constrained.constraints import jacobian
 from consph.sph.particles import lattice
 from consph.schemes.wcsph import WCSPH, WCSPHParams
+
+# the column is the solver scene of tests/test_constrained.py, kept with the tests' scenes (not a case)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+from scenes import still_column  # noqa: E402
 
 DEFAULTS = ConstrainedParams()
 

@@ -20,7 +20,7 @@ import time
 import numba
 
 from consph.cases import CASES
-from consph.run.simulate import get_scheme
+from consph.schemes import get_scheme
 
 SCHEMES = ("wcsph", "constrained")
 
@@ -29,7 +29,7 @@ def run(scheme, N, overrides):
     """(steps, seconds in step(), products per step pos + vel or None) of one run to the case's end."""
     c = CASES["dam-break"]
     params = c.Params.from_overrides(overrides)
-    sim = get_scheme(scheme)(c.scene(params, N), params)
+    sim = get_scheme(scheme).from_case(c.scene(params, N), params)
     t_end = c.default_t_end(params)
     sim.step(sim.stable_dt())                           # compiles (or loads the cache)
     n, el = 0, 0.0

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from consph.cases import CASES
-from consph.run.simulate import make_wcsph
+from consph.schemes.wcsph import WCSPH
 
 
 def main():
@@ -28,7 +28,7 @@ def main():
     sims = {}
     for form in ("molteni", "antuono"):
         p = c.Params.from_overrides({"diffusion": form})
-        sims[form] = make_wcsph(c.scene(p, a.resolution), p)
+        sims[form] = WCSPH.from_case(c.scene(p, a.resolution), p)
     dt = min(s.stable_dt() for s in sims.values())
     for s in sims.values():
         for _ in range(a.warmup):

@@ -7,7 +7,7 @@ import numpy as np
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 DEFAULT_RESULTS = os.path.join(ROOT, "validation", "results")
-REFERENCE = os.path.join(ROOT, "validation", "data")
+REFERENCE = os.path.join(ROOT, "consph", "cases", "data")
 
 
 class Missing(Exception):
@@ -65,7 +65,7 @@ def timeseries(results, case, scheme, resolution):
 
 
 def reference(name):
-    """(citation line, T, value) of a reference CSV in validation/data."""
+    """(citation line, T, value) of a reference CSV in consph/cases/data (the package data)."""
     path = _need(os.path.join(REFERENCE, name + ".csv"))
     with open(path) as fh:
         cite = fh.readline().lstrip("# ").strip()

@@ -1,7 +1,7 @@
 """Dam-break histories against experiment: surge front Z(T) and downstream-wall pressure P(T) at 0.2H.
 
 Data: Koshizuka & Oka (1996); Martin & Moyce (1952), Fig. 3 (n^2 = 2); Buchner (2002);
-all as digitized by PySPH (line 1 of each file in validation/data).
+all as digitized by PySPH (line 1 of each file in consph/cases/data).
 """
 from . import style
 from .data import Missing, reference, sweep, timeseries

@@ -5,10 +5,9 @@ import pytest
 import scipy.linalg as sla
 from scipy.optimize import nnls
 
-from conftest import periodic_box
-from consph.cases.tank import still_column
+from scenes import periodic_box, still_column
 from consph.sph import scene as sc
-from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.integrator import Constrained, ConstrainedParams, SolverParams
 from consph.schemes.constrained.constraints import density, j_u, jacobian, jt_lam
 from consph.errors import ParameterError, RunFailed
 from consph.sph.neighbours import build
@@ -203,7 +202,7 @@ def test_periodic_channel_builds_no_qp(monkeypatch):
     from consph.cases import CASES
     case = CASES["poiseuille"]
     p = case.Params()
-    sim = C.make_constrained(case.scene(p, 10), p)
+    sim = C.Constrained.from_case(case.scene(p, 10), p)
     for _ in range(3):
         sim.step(sim.stable_dt())
     assert not sim.unilateral and not calls and sim.last["residual_after"] <= p.tol
@@ -284,11 +283,11 @@ def test_still_column_with_wall_constraints_stays_near_rest():
 
 def test_unilateral_velocity_projection_meets_its_drift_constraint():
     """After every step of a still column, (dt/2) (J v'')_j <= -c_j / 2 on every unilateral row
-    to the velocity solve's tolerance (VEL_FRACTION tol), with c_j = min(sigma_j, 0)
-    + DRIFT_GAIN max(sigma_j - DRIFT_BAND tol, 0): a surface deficit closes no faster than in one
+    to the velocity solve's tolerance (vel_fraction tol), with c_j = min(sigma_j, 0)
+    + drift_gain max(sigma_j - drift_band tol, 0): a surface deficit closes no faster than in one
     step, and a compression beyond tol / 2 is driven back (consph.schemes.constrained.solver).  Measured: max
     violation 3.4e-5 - 9.9e-5 against 1e-4, with 3 - 51 rows in the drift band per step."""
-    from consph.schemes.constrained import solver as projection
+    sp = SolverParams()
     s = _column(n=40)
     tol = 1e-3
     sim = Constrained(s, ConstrainedParams(tol=tol, proximal=0.0, compliance=1e-9, qp_solver="mprgp"))
@@ -301,9 +300,9 @@ def test_unilateral_velocity_projection_meets_its_drift_constraint():
         jv = np.empty(sim.nc)
         j_u(sim.nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist, sim.m,
             sim.rho0, sim.v, jv)
-        c = np.minimum(sigma, 0.0) + projection.DRIFT_GAIN * np.maximum(sigma - projection.DRIFT_BAND * tol, 0.0)
-        assert np.max(0.5 * dt * jv + 0.5 * c) <= 1.05 * projection.VEL_FRACTION * tol
-        in_band += np.count_nonzero(sigma > projection.DRIFT_BAND * tol)
+        c = np.minimum(sigma, 0.0) + sp.drift_gain * np.maximum(sigma - sp.drift_band * tol, 0.0)
+        assert np.max(0.5 * dt * jv + 0.5 * c) <= 1.05 * sp.vel_fraction * tol
+        in_band += np.count_nonzero(sigma > sp.drift_band * tol)
     assert in_band > 0                                       # the drift term was exercised
 
 
@@ -320,8 +319,8 @@ def test_declared_artificial_viscosity_is_applied_and_dissipates(rng):
     for name, s in (("av", s_av), ("none", s_0)):
         s.particles.v[:] = v
         sim = Constrained(s, ConstrainedParams(av_speed=c))
-        assert (sim._av is not None) == (name == "av")
-        sim.lam[:-1] = 0.0                            # the constraint force is not what is compared
+        assert (sim.terms.artvisc is not None) == (name == "av")
+        sim.lam[:] = 0.0                              # the constraint force is not what is compared
         sim.rates(sim.f)
         f[name] = sim.f.copy()
     diff = f["av"] - f["none"]

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from consph.cases import CASES
-from consph.run.simulate import make_wcsph, run_case
+from consph.run.simulate import run_case
+from consph.schemes.wcsph import WCSPH
 
 
 @pytest.mark.parametrize("name,width,height", [("dam-break", 0.146, 0.292), ("dam-break-impact", 0.6, 0.3)])
@@ -15,7 +16,7 @@ def test_initial_column_front_and_hydrostatic_probe(name, width, height):
     c = CASES[name]
     p = c.Params()
     s = c.scene(p, 20)
-    sim = make_wcsph(s, p)
+    sim = WCSPH.from_case(s, p)
     nf = sim.nf
     assert np.isclose(sim.x[:nf, 0].max() + 0.5 * s.dx, width) and np.isclose(sim.x[:nf, 1].max() + 0.5 * s.dx, height)
     assert np.isclose(c.front(sim), width)
@@ -64,7 +65,7 @@ def test_probe_reads_the_mean_over_the_sensor_with_its_dry_part_at_zero():
 def test_front_ignores_a_stray_droplet():
     c = CASES["dam-break"]
     p = c.Params()
-    sim = make_wcsph(c.scene(p, 20), p)
+    sim = WCSPH.from_case(c.scene(p, 20), p)
     sim.x[0] = [0.5, 0.2 * sim.scene.dx]             # a droplet far ahead on the floor
     assert np.isclose(c.front(sim), 0.146)
 

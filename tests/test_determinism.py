@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from consph.cases import get_case
-from consph.run.simulate import get_scheme
+from consph.schemes import get_scheme
 
 SETUPS = {   # case, scheme, resolution, overrides, steps
     "wcsph-poiseuille": ("poiseuille", "wcsph", 10, {}, 12),
@@ -26,7 +26,7 @@ FIELDS = ("x", "v", "rho", "f", "lam")
 def _run(case, scheme, resolution, overrides, steps):
     c = get_case(case)
     p = c.Params.from_overrides(overrides)
-    sim = get_scheme(scheme)(c.scene(p, resolution), p)
+    sim = get_scheme(scheme).from_case(c.scene(p, resolution), p)
     for _ in range(steps):
         sim.step(sim.stable_dt())
     return {k: getattr(sim, k).copy() for k in FIELDS if hasattr(sim, k)} | {"p": sim.pressure().copy(),

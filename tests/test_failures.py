@@ -18,7 +18,8 @@ import consph.sph.scene as sc
 from consph.cases import get_case
 from consph.run.cli import main
 from consph.errors import RunFailed
-from consph.run.simulate import get_scheme, run_case
+from consph.run.simulate import run_case
+from consph.schemes import get_scheme
 from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 DX = 0.01
@@ -106,7 +107,7 @@ def test_particle_pushed_back_out_of_the_wall_is_no_failure():
 def test_nan_is_caught_in_the_step_it_appears_and_not_reported_as_another_check(scheme):
     c = get_case("dam-break")
     p = c.Params()
-    sim = get_scheme(scheme)(c.scene(p, 10), p)
+    sim = get_scheme(scheme).from_case(c.scene(p, 10), p)
     for _ in range(3):
         sim.step(sim.stable_dt())
     sim.x[17, 1] = np.nan
@@ -121,7 +122,7 @@ def test_nan_is_caught_in_the_step_it_appears_and_not_reported_as_another_check(
 def _dam_break_wcsph(**overrides):
     c = get_case("dam-break")
     p = c.Params.from_overrides(dict(c0_factor=2.0, **overrides))
-    return get_scheme("wcsph")(c.scene(p, 10), p)
+    return get_scheme("wcsph").from_case(c.scene(p, 10), p)
 
 
 def test_density_error_stops_the_run_at_the_first_step_past_the_bound():

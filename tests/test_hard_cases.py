@@ -16,7 +16,9 @@ import pytest
 from consph.analysis import analytic
 from consph.cases import CASES
 from consph.errors import ParameterError, RunFailed
-from consph.run.simulate import get_scheme, make_wcsph, run_case
+from consph.run.simulate import run_case
+from consph.schemes import get_scheme
+from consph.schemes.wcsph import WCSPH
 from consph.sph.scene import Gravity
 
 
@@ -89,7 +91,7 @@ def test_taylor_green_early_decay(scheme):
     out = {}
     for Re in (100.0, 1e4):
         p = c.Params(Re=Re)
-        sim = get_scheme(scheme)(c.scene(p, 16), p)
+        sim = get_scheme(scheme).from_case(c.scene(p, 16), p)
         while sim.t < 0.05 - 1e-12:
             sim.step(min(sim.stable_dt(), 0.05 - sim.t))
         out[Re] = 1.0 - c.amplitude(sim)
@@ -106,7 +108,7 @@ def test_taylor_green_constrained_shifting_keeps_the_lattice():
     out = {}
     for shifting in (False, True):
         p = c.Params(shifting=shifting, shifting_A=4.0, tol=1e-4)     # the tolerance the figures were measured at
-        sim = get_scheme("constrained")(c.scene(p, 16), p)
+        sim = get_scheme("constrained").from_case(c.scene(p, 16), p)
         while sim.t < 0.5 - 1e-12:
             sim.step(min(sim.stable_dt(), 0.5 - sim.t))
             assert sim.last["residual_after"] <= p.tol
@@ -145,7 +147,7 @@ def test_tank_scene(name):
 def test_tank_measures_and_wall_penetration():
     c = CASES["hydrostatic"]
     p = c.Params(ramp_T=0)          # the hydrostatic start: the measures are zero on the exact field
-    sim = make_wcsph(c.scene(p, 10), p)
+    sim = WCSPH.from_case(c.scene(p, 10), p)
     e = c.measure(sim, p)
     assert e["surface_std_over_dx_t0"] < 1e-12 and e["surface_drop_over_dx_t0"] == pytest.approx(0.0, abs=1e-12)
     assert e["Ek_over_Ep_t0"] == 0.0 and e["p_err_max_below3h_t0"] < 1e-12 and e["n_outside_tank_t0"] == 0

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from conftest import periodic_box
+from scenes import periodic_box
 from consph.sph import scene as sc
 from consph.run.cli import main
 from consph.errors import ParameterError, RunFailed

@@ -20,7 +20,8 @@ import pytest
 from consph.run import checkpoint
 from consph.run.cli import main
 from consph.errors import ParameterError, RunFailed
-from consph.run.simulate import get_scheme, restart_case, run_case
+from consph.run.simulate import restart_case, run_case
+from consph.schemes import get_scheme
 from consph.cases import get_case
 
 RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t_end on restart
@@ -112,8 +113,7 @@ def test_killed_checkpoint_write_keeps_the_previous(tmp_path):
     spec = RUNS["mprgp"][0]
     c = get_case(spec["case"])
     p = c.Params.from_overrides(spec["overrides"])
-    make = get_scheme("constrained")
-    sim = make(c.scene(p, 8), p)
+    sim = get_scheme("constrained").from_case(c.scene(p, 8), p)
     d = str(tmp_path)
     sim.step(sim.stable_dt())
     x1, lam1 = sim.x.copy(), sim.lam.copy()
@@ -125,7 +125,7 @@ def test_killed_checkpoint_write_keeps_the_previous(tmp_path):
     arrays, meta, path = checkpoint.latest(d)
     assert path == good and meta["sim"]["n_steps"] == 1
     # the previous checkpoint restarts exactly: restored state, then the same next step as the first run
-    sim2 = make(c.scene(p, 8), p)
+    sim2 = get_scheme("constrained").from_case(c.scene(p, 8), p)
     checkpoint.restore(sim2, arrays, meta["sim"])
     assert np.array_equal(sim2.x, x1) and np.array_equal(sim2.lam, lam1) and sim2.n_steps == 1
     sim2.step(sim2.stable_dt())
@@ -152,16 +152,18 @@ def _ck(sim):
 
 
 def test_every_array_attribute_is_saved_or_declared(tmp_path):
-    """A new or renamed state array of an integrator must be added to consph.run.checkpoint (STATE or NOT_SAVED)."""
+    """A new or renamed state array of a scheme (or of a component such as its constraint solver) must be
+    named in its STATE or SCRATCH (consph.schemes.base.Scheme): checkpoints save exactly the state."""
     for spec in (RUNS["wcsph"][0], RUNS["mprgp"][0]):
         c = get_case(spec["case"])
         p = c.Params.from_overrides(spec["overrides"])
-        sim = get_scheme(spec["scheme"])(c.scene(p, spec["resolution"]), p)
+        sim = get_scheme(spec["scheme"]).from_case(c.scene(p, spec["resolution"]), p)
         sim.step(sim.stable_dt())
-        arrays = {k for k, v in vars(sim).items() if isinstance(v, np.ndarray)}
-        known = set(checkpoint.STATE[sim.name]) | set(checkpoint.NOT_SAVED[sim.name])
-        assert arrays <= known, arrays - known
-        assert set(checkpoint.STATE[sim.name]) <= set(vars(sim)), set(checkpoint.STATE[sim.name]) - set(vars(sim))
+        state = set(sim.state())                     # raises AttributeError for a STATE name that is gone
+        for prefix, owner in sim.state_owners():
+            arrays = {prefix + k for k, v in vars(owner).items() if isinstance(v, np.ndarray)}
+            known = state | {prefix + n for n in type(owner).SCRATCH}
+            assert arrays <= known, arrays - known
 
 
 def test_restart_of_a_failed_run(tmp_path):

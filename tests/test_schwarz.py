@@ -4,11 +4,14 @@ import numpy as np
 import pytest
 
 from consph.sph import scene as sc
-from consph.cases.tank import still_column
+from scenes import still_column
 from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
 from consph.sph.particles import lattice
 from consph.schemes.constrained.precond import explicit
+from consph.schemes.constrained.params import SolverParams
 from consph.schemes.constrained.schwarz import Schwarz
+
+SP = SolverParams()
 from consph.schemes.constrained.solvers import cg
 
 
@@ -23,7 +26,7 @@ def _disordered_box(rng, n=24, amp=0.15):
 def _operator(scene, dt=1e-3):
     sim = Constrained(scene, ConstrainedParams())
     nl = sim.neighbours.update(sim.x)
-    return sim, sim._operator(nl, 0.5 * dt * dt), nl
+    return sim, sim.solver.operator(nl, 0.5 * dt * dt, SP.position_compliance), nl
 
 
 @pytest.mark.parametrize("which", ["periodic box", "column with wall rows"])
@@ -32,7 +35,7 @@ def test_apply_matches_the_dense_block_solves(rng, which):
     J M^-1 J^T (an independent assembly), and every row lies in exactly one block of each grid."""
     scene = _disordered_box(rng) if which == "periodic box" else still_column(12)
     sim, op, nl = _operator(scene)
-    pc = Schwarz(op, sim.x, scene.dx, scene.box)
+    pc = Schwarz(op, sim.x, scene.dx, scene.box, SP.schwarz_block, SP.schwarz_grids)
     for g in range(pc.grid_ptr.size - 1):
         rows = pc.brows[pc.bptr[pc.grid_ptr[g]]:pc.bptr[pc.grid_ptr[g + 1]]]
         assert np.array_equal(np.sort(rows), np.arange(op.nf))
@@ -61,7 +64,7 @@ def test_schwarz_pcg_meets_the_same_tolerance_in_fewer_iterations(rng):
     tol = 1e-7
     x_j, x_s = np.zeros(op.nf), np.zeros(op.nf)
     it_j, res_j = cg(op, b, x_j, tol, 10000)
-    it_s, res_s = cg(op, b, x_s, tol, 10000, Schwarz(op, sim.x, scene.dx, scene.box))
+    it_s, res_s = cg(op, b, x_s, tol, 10000, Schwarz(op, sim.x, scene.dx, scene.box, SP.schwarz_block, SP.schwarz_grids))
     for x in (x_j, x_s):
         r = b - op.matvec(x)
         assert np.max(np.abs(r - r.mean())) <= 1.01 * tol
@@ -82,7 +85,7 @@ def test_constrained_steps_with_schwarz_reach_tolerance(rng, precond):
     for _ in range(3):
         sim.step(sim.stable_dt())
         assert sim.last["residual_after"] <= 1e-6
-    assert sim._sw is not None                                # this flow needs it every step
+    assert sim.solver.sw is not None                                # this flow needs it every step
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
@@ -93,7 +96,7 @@ def test_build_and_apply_are_thread_independent(rng):
     out = []
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        pc = Schwarz(op, sim.x, scene.dx, scene.box)
+        pc = Schwarz(op, sim.x, scene.dx, scene.box, SP.schwarz_block, SP.schwarz_grids)
         out.append((pc.fval.copy(), pc.apply(r)))
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

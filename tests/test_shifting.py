@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from conftest import periodic_box
+from scenes import periodic_box
 from consph.sph import scene as sc
 from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
 from consph.schemes.constrained.constraints import density, j_u
@@ -26,8 +26,7 @@ def _shift(s, x, v, A, dt, u_global):
     m = s.particles.m
     dr, dv, drho = np.zeros_like(x), np.zeros_like(x), np.zeros(nf)
     x1, v1 = x.copy(), v.copy()
-    shift(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist, x1, v1, rho, m, A, dt,
-          dr, dv, drho, s.box.lo, s.box.length, s.box.periodic, u_global)
+    shift(nf, s.pair_space(), nl, x1, v1, rho, m, A, dt, dr, dv, drho, u_global)
     return x1, v1, dr
 
 

@@ -3,7 +3,7 @@ import numba
 import numpy as np
 import pytest
 
-from conftest import periodic_box
+from scenes import periodic_box
 from consph.sph import scene as sc
 from consph.cases import CASES
 from consph.schemes.diagnostics import kinetic_energy, momentum
@@ -11,7 +11,8 @@ from consph.sph.kernels import KERNELS
 from consph.sph.neighbours import Box, build
 from consph.sph.particles import lattice
 from consph.sph.rates import fluid_rates
-from consph.run.simulate import make_wcsph
+from consph.sph.scene import PairSpace
+from consph.sph.terms import RatesTerms
 from consph.schemes.wcsph import WCSPH, WCSPHParams
 
 
@@ -100,8 +101,9 @@ def test_viscous_operator_is_nu_laplacian(dim, form):
     acc, drho = np.zeros((1, dim)), np.zeros(1)
     mu = np.array([1.0])              # with m = rho = 1: nu = 1
     monaghan, morris = (mu, None) if form == "monaghan" else (None, mu)
-    fluid_rates(1, k.kid, h, k.support, nl.offsets, nl.indices, x, box.length, box.periodic, v, v, np.ones(n),
-                np.zeros(n), np.ones(n), None, monaghan, morris, None, None, None, None, acc, drho)
+    space = PairSpace(k.kid, h, k.support, box.lo, box.length, box.periodic)
+    terms = RatesTerms(**dict(dict.fromkeys(RatesTerms._fields), viscosity=monaghan, morris=morris, rho0=1.0))
+    fluid_rates(1, space, nl.offsets, nl.indices, x, v, v, np.ones(n), np.zeros(n), np.ones(n), terms, acc, drho)
     assert abs(acc[0, 0] / 2.0 - 1.0) < 0.05
     assert np.all(np.abs(acc[0, 1:]) < 1e-12)
 
@@ -163,7 +165,7 @@ def test_uniform_flow_stays_uniform():
 def test_channel_matches_morris_solution(case):
     c = CASES[case]
     p = c.Params()
-    sim = make_wcsph(c.scene(p, 20), p)
+    sim = WCSPH.from_case(c.scene(p, 20), p)
     while sim.t < 0.1 - 1e-12:
         sim.step(min(sim.stable_dt(), 0.1 - sim.t))
     err = c.measure(sim, p)
@@ -200,7 +202,7 @@ def test_one_and_two_threads_bit_identical(case, n):
     for threads in (1, 2):
         numba.set_num_threads(threads)
         try:
-            sim = make_wcsph(c.scene(p, n), p)
+            sim = WCSPH.from_case(c.scene(p, n), p)
             for _ in range(25):
                 sim.step(sim.stable_dt())
         finally:
@@ -260,8 +262,7 @@ def test_renormalised_density_gradient_of_a_linear_field_is_exact(rng, dim):
     sim.rho[:nf] = 1000.0 + sim.x[:nf] @ G
     nl = sim.neighbours.update(sim.x)
     grad = np.zeros((nf, dim))
-    density_gradient(nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, sim.x, s.box.length,
-                     s.box.periodic, sim.rho, sim.m, grad)
+    density_gradient(nf, s.pair_space(), nl.offsets, nl.indices, sim.x, sim.rho, sim.m, grad)
     assert np.max(np.abs(grad - G)) < 1e-9 * np.abs(G).max()
 
 

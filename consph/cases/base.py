@@ -1,11 +1,12 @@
 """What every case shares: its parameters (the ``--set`` names) and its interface."""
 import dataclasses
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 from consph.errors import ParameterError, check_range
+from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
 from consph.sph.kernels import get_kernel
-from consph.sph.scene import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity,
-                     Shifting, Viscosity, Walls)
+from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
+                              Gravity, Shifting, Viscosity, Walls)
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,9 @@ class CaseParams:
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
     max_iter, velocity, qp_solver, precond, compliance, proximal: constrained scheme
-        (consph.schemes.constrained.integrator.ConstrainedParams validates them)
+        (consph.schemes.constrained.params.ConstrainedParams validates them)
+    solver: the constrained scheme's solver tuning (consph.schemes.constrained.params.SolverParams);
+        each of its fields is a ``--set`` name of its own (``--set drift_gain=0.5``)
     """
     kernel: str = "cubic_spline"
     h_factor: float = 1.3
@@ -44,6 +47,7 @@ class CaseParams:
     precond: str = "auto"
     compliance: float = 1e-6
     proximal: float = 3e-4
+    solver: SolverParams = field(default_factory=SolverParams)
 
     def __post_init__(self):
         get_kernel(self.kernel)
@@ -51,28 +55,41 @@ class CaseParams:
         check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
         check_range("c0_factor", self.c0_factor, 1.0, 1000.0)
         check_range("nu", self.nu, 0.0)
-        if self.viscosity not in VISCOSITY_FORMS:
-            raise ParameterError("viscosity", self.viscosity, "one of " + ", ".join(VISCOSITY_FORMS))
+        VISCOSITY_FORMS.check(self.viscosity)
         check_range("alpha", self.alpha, 0.0, 10.0)
         check_range("delta", self.delta, 0.0, 1.0)
-        if self.diffusion not in DIFFUSION_FORMS:
-            raise ParameterError("diffusion", self.diffusion, "one of " + ", ".join(DIFFUSION_FORMS))
+        DIFFUSION_FORMS.check(self.diffusion)
         check_range("tol", self.tol, 1e-12, 0.1)
         check_range("seed", self.seed, 0)
         if self.dt is not None:
             check_range("dt", self.dt, 0.0, lo_open=True)
         check_range("vtk_every", self.vtk_every, 0)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
+        VELOCITY_MODES.check(self.velocity)
+        QP_SOLVERS.check(self.qp_solver)
+        PRECONDITIONERS.check(self.precond)
+
+    @classmethod
+    def set_names(cls):
+        """Every ``--set`` name of this case: its own fields and the solver's (SolverParams)."""
+        return sorted([f.name for f in fields(cls) if f.name != "solver"] + list(SolverParams.names()))
 
     @classmethod
     def from_overrides(cls, overrides):
-        """Instance with ``overrides`` (name -> value) applied, types coerced, ranges checked."""
-        known = {f.name: f for f in fields(cls)}
-        kw = {}
+        """Instance with ``overrides`` (name -> value) applied, types coerced, ranges checked; names of
+        SolverParams fields go into ``solver``."""
+        known = {f.name: f for f in fields(cls) if f.name != "solver"}
+        solver_fields = {f.name: f for f in fields(SolverParams)}
+        kw, skw = {}, {}
         for name, value in (overrides or {}).items():
-            if name not in known:
-                raise ParameterError("--set " + name, value, "one of " + ", ".join(sorted(known)))
-            kw[name] = _coerce(name, value, known[name])
+            if name in known:
+                kw[name] = _coerce(name, value, known[name])
+            elif name in solver_fields:
+                skw[name] = _coerce(name, value, solver_fields[name])
+            else:
+                raise ParameterError("--set " + name, value, "one of " + ", ".join(cls.set_names()))
+        if skw:
+            kw["solver"] = SolverParams(**skw)
         return cls(**kw)
 
     def as_dict(self):

@@ -54,7 +54,8 @@ from consph.sph.kernels import get_kernel
 from consph.sph.particles import WALL
 from consph.sph.scene import SceneBuilder
 from consph.cases.base import Case, CaseParams, free_surface_terms
-from consph.cases.dambreak_io import compare_front, compare_pressure, draw_histories, draw_snapshots, load_reference
+from consph.cases.references import compare_front, compare_pressure, load_reference
+from consph.analysis.case_figures import draw_histories, draw_snapshots
 
 G, RHO0 = 9.81, 1000.0
 
@@ -207,9 +208,10 @@ class DamBreak(Case):
         errors = {}
         if rows:
             errors.update(self.compare(rows, p))
-            draw_histories(os.path.join(out, "histories.png"), rows, self, p)
+            refs = [load_reference(r) for r in self.references]
+            draw_histories(os.path.join(out, "histories.png"), rows, self, refs)
         if snapshots:
-            draw_snapshots(os.path.join(out, "snapshots.png"), snapshots, self, p)
+            draw_snapshots(os.path.join(out, "snapshots.png"), snapshots)
         return errors
 
     def measure(self, sim, p):

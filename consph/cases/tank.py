@@ -92,7 +92,7 @@ from consph.errors import RunFailed, check_range
 from consph.sph.kernels import get_kernel
 from consph.sph.particles import WALL, lattice
 from consph.analysis.pressure_filter import filtered_pressure
-from consph.sph.scene import FreeSurface, Gravity, SceneBuilder, Walls
+from consph.sph.scene import Gravity, SceneBuilder
 from consph.cases.base import Case, CaseParams, free_surface_terms
 
 G, RHO0 = 9.81, 1000.0
@@ -270,23 +270,6 @@ class Tank(Case):
                 "p_err_rowavg_max_below3h": prow, "p_err_filtered_rowavg_max_below3h": frow, "surface_mean": ys,
                 "surface_std_over_dx": float(np.std(top) / sim.scene.dx),
                 "v_max": float(np.max(np.linalg.norm(sim.v[:sim.nf], axis=1)))}
-
-
-def still_column(n, H=1.0, layers=3):
-    """An n x n water column of height H (m) filling a tank H wide (walls 1.5 H high, ``layers``
-    layers of Adami walls), open top: Gravity, Walls and FreeSurface only, hydrostatic initial
-    pressure rho0 g (H - y).  The solver scene of tests/test_constrained.py and
-    benchmarks/bench_constrained.py (no viscosity, cubic spline, h = 1.3 dx)."""
-    dx = H / n
-    b = SceneBuilder(dim=2, dx=dx, rho0=RHO0)
-    b.add_block([0, 0], [H, H])
-    b.add_wall_box([0, 0], [H, 1.5 * H], layers=layers)
-    s = b.build(box=([-layers * dx, -layers * dx], [H + layers * dx, 3 * H]), periodic=(False, False),
-                terms=[Gravity((0, -G)), Walls(), FreeSurface()], h_factor=1.3,
-                kernel="cubic_spline", u_ref=np.sqrt(G * H))
-    nf = s.particles.n_fluid
-    s.particles.p[:nf] = analytic.hydrostatic_pressure(s.particles.x[:nf, 1], H, G, RHO0)
-    return s
 
 
 class Hydrostatic(Tank):

@@ -3,13 +3,10 @@
 A checkpoint is one ``.npz`` in ``DIR/checkpoints/`` (conventions.md), named by the
 step count, holding
 
-- the integrator's state: the attributes of :data:`STATE` for its scheme (arrays in
-  the archive, scalars and dicts in the JSON header), read generically with
-  ``getattr`` so that a renamed attribute fails loudly (:class:`CheckpointError`)
-  instead of restarting from a silently different state;
-- the neighbour lists' build history (:meth:`consph.sph.neighbours.VerletList.state`):
-  the CSR order, and with it the rounding of every neighbour sum, is a function of
-  the positions at the last build;
+- the scheme's state, :meth:`consph.schemes.base.Scheme.state` (arrays in the archive,
+  scalars and dicts in the JSON header), including the neighbour lists' build history: the
+  CSR order, and with it the rounding of every neighbour sum, is a function of the
+  positions at the last build;
 - the time loop of :mod:`consph.run.simulate` (output-time index, dts, timeseries rows,
   snapshots, VTU series, measured errors, wall time) and the resolved run parameters
   (case, scheme, resolution, overrides, t_end), so ``consph restart DIR`` needs
@@ -33,37 +30,15 @@ import numpy as np
 
 from consph.errors import ParameterError
 
-FORMAT = 1
+FORMAT = 2          # 2: the Scheme interface's state() names (1: attribute lists per scheme)
 KEEP = 2
 SUBDIR = "checkpoints"
-
-# attributes a step reads (restored exactly); per scheme name (sim.name)
-STATE = {
-    "wcsph": ("x", "v", "rho", "p", "f", "drho", "vg", "t", "n_steps"),
-    "constrained": ("x", "v", "rho", "p", "f", "lam", "vg", "_dlam_prev", "_mprgp_cache", "_power", "_lo", "t", "n_steps",
-                    "stats", "last"),
-}
 # arrays rebuilt identically from the scene; saved only to check a restart builds the same particles in the same order
 STATIC_CHECKED = ("m", "kind")
-# array attributes a step overwrites before it reads them, or constants of the scene: not saved.  Listed so that
-# tests/test_restart.py can flag a new array attribute that is neither here nor in STATE.
-NOT_SAVED = {
-    "wcsph": ("m", "kind", "eos", "_f_new", "_drho_new", "_visc", "_morris", "_body", "_av", "_dd", "_pressure",
-              "_dr", "_dv", "_drs", "_grad_rho"),
-    "constrained": ("m", "kind", "_f_new", "_drho", "_dr", "_dlam", "_tmp", "_visc", "_morris", "_body", "_av"),
-}
 
 
 class CheckpointError(RuntimeError):
     """A checkpoint that cannot be written or read back (missing attribute, damaged file)."""
-
-
-def _names(sim):
-    try:
-        return STATE[sim.name]
-    except (AttributeError, KeyError):
-        raise CheckpointError(f"no checkpoint layout for scheme {getattr(sim, 'name', type(sim).__name__)!r}; "
-                              "add it to consph.run.checkpoint.STATE") from None
 
 
 def _plain(o):
@@ -80,50 +55,37 @@ def _plain(o):
 
 
 def capture(sim):
-    """The integrator's state: (arrays name -> ndarray, header name -> JSON-able value)."""
+    """The scheme's state (consph.schemes.base.Scheme.state): (arrays name -> ndarray, header name -> JSON-able)."""
     arrays, header = {}, {}
-    for name in _names(sim) + STATIC_CHECKED:
-        if not hasattr(sim, name):
-            raise CheckpointError(f"{type(sim).__name__} has no attribute {name!r} listed in "
-                                  f"consph.run.checkpoint.STATE[{sim.name!r}] (renamed?)")
-        val = getattr(sim, name)
+    state = dict(sim.state(), **{name: getattr(sim, name) for name in STATIC_CHECKED})
+    for name, val in state.items():
         if isinstance(val, np.ndarray):
             arrays["sim__" + name] = val
-        else:
+        elif val is not None:
             header[name] = _plain(val)
-    x0, n_builds = sim.neighbours.state()
-    if x0 is not None:
-        arrays["nl__x0"] = x0
-    header["nl_builds"] = n_builds
     return arrays, header
 
 
 def restore(sim, arrays, header):
-    """Put a captured state back into a freshly built integrator of the same scene, in place."""
+    """Put a captured state back into a freshly built scheme of the same scene, in place."""
     for name in STATIC_CHECKED:
         have, saved = getattr(sim, name), arrays["sim__" + name]
         if have.shape != saved.shape or not np.array_equal(have, saved):
             raise CheckpointError(f"the rebuilt scene differs from the checkpoint's ({name} of the particles)")
-    for name in _names(sim):
-        if not hasattr(sim, name):
-            raise CheckpointError(f"{type(sim).__name__} has no attribute {name!r} (renamed?)")
-        key = "sim__" + name
-        if key in arrays:
-            cur, saved = getattr(sim, name), arrays[key]
-            if not isinstance(cur, np.ndarray) or cur.shape != saved.shape or cur.dtype != saved.dtype:
-                raise CheckpointError(f"{name}: checkpoint {saved.dtype}{saved.shape} does not fit the integrator")
-            cur[...] = saved                      # in place: other objects may hold the array
+    state = {}
+    for name in sim.state():
+        if "sim__" + name in arrays:
+            state[name] = arrays["sim__" + name]
         elif name in header:
-            val = header[name]
-            cur = getattr(sim, name)
-            if isinstance(cur, dict):
-                cur.clear()
-                cur.update(val)
-            else:
-                setattr(sim, name, type(cur)(val) if isinstance(cur, (int, float)) else val)
+            state[name] = header[name]
+        elif name == "neighbours.x0":
+            state[name] = None                    # no build yet
         else:
             raise CheckpointError(f"the checkpoint holds no {name!r}")
-    sim.neighbours.restore(arrays.get("nl__x0"), header["nl_builds"], sim.x)
+    try:
+        sim.restore(state)
+    except ValueError as exc:
+        raise CheckpointError(str(exc)) from None
 
 
 # ----------------------------------------------------------------------------- files

@@ -12,6 +12,11 @@ one, and gives the same final state as the uninterrupted run, bit for bit
 (tests/test_restart.py; the thread count does not matter either, tests/test_determinism.py).
 A restarted run's metrics.json adds ``restarted_from`` (directory, step, t); its
 ``wall_time_s`` is the total over the first run up to the checkpoint and the restart.
+
+The loop uses only the scheme interface (:class:`consph.schemes.base.Scheme`).  Numba's
+compilations are timed apart (:class:`consph.run.jit.CompileTimer`): metrics.json gives
+``compile_time_s`` (summed over the run, lazy compilations included) and
+``stepping_time_s`` = ``wall_time_s`` - ``compile_time_s``.
 """
 import bisect
 import os
@@ -21,11 +26,12 @@ import time
 
 import numpy as np
 
-from consph.run import checkpoint
 from consph.cases import get_case
 from consph.errors import ParameterError, RunFailed, check_range
+from consph.run import checkpoint
 from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
-from consph.schemes.wcsph import WCSPH, WCSPHParams
+from consph.run.jit import CompileTimer
+from consph.schemes import get_scheme
 
 
 DT_COLLAPSE = 1e-4   # a stable dt below this fraction of the largest one so far stops the run
@@ -44,24 +50,6 @@ def next_dt(stable, remaining):
     if remaining < 2.0 * stable:
         return 0.5 * remaining
     return stable
-
-
-def make_wcsph(scene, p):
-    return WCSPH(scene, WCSPHParams(c0=p.c0_factor * scene.u_ref, cfl=p.cfl, dt=p.dt,
-                                    rho_err_bound=p.rho_err_bound))
-
-
-SCHEMES = {"wcsph": make_wcsph}
-
-
-def get_scheme(name):
-    if name == "constrained" and name not in SCHEMES:
-        from consph.schemes.constrained.integrator import make_constrained  # registers lazily: WCSPH runs never import it
-        SCHEMES[name] = make_constrained
-    try:
-        return SCHEMES[name]
-    except KeyError:
-        raise ParameterError("scheme", name, "one of wcsph, constrained") from None
 
 
 def _progress(total, initial, quiet):
@@ -87,7 +75,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     c = get_case(case)
     params = c.Params.from_overrides(overrides)
     scheme = scheme or c.default_scheme
-    make = get_scheme(scheme)
+    cls = get_scheme(scheme)
     resolution = c.default_resolution if resolution is None else resolution
     t_end = c.default_t_end(params) if t_end is None else float(check_range("t_end", t_end, 0.0, lo_open=True))
     check_range("checkpoint_every", checkpoint_every, 0)
@@ -96,9 +84,14 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     out = out or os.path.join("results", c.name)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
-    scene = c.scene(params, resolution)
-    sim = make(scene, params)
-    run = _Run(c, params, scheme, resolution, t_end, out, sim, dict(overrides or {}), int(checkpoint_every))
+    jit = CompileTimer().start()
+    try:
+        scene = c.scene(params, resolution)
+        sim = cls.from_case(scene, params)
+    except BaseException:
+        jit.stop()
+        raise
+    run = _Run(c, params, scheme, resolution, t_end, out, sim, dict(overrides or {}), int(checkpoint_every), jit)
     run.start()
     return run.loop(quiet, t0)
 
@@ -127,11 +120,16 @@ def restart_case(directory, t_end=None, out=None, quiet=True):
     out = out or directory
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
-    scene = c.scene(params, meta["resolution"])
-    sim = get_scheme(meta["scheme"])(scene, params)
-    checkpoint.restore(sim, arrays, meta["sim"])
+    jit = CompileTimer().start()
+    try:
+        scene = c.scene(params, meta["resolution"])
+        sim = get_scheme(meta["scheme"]).from_case(scene, params)
+        checkpoint.restore(sim, arrays, meta["sim"])
+    except BaseException:
+        jit.stop()
+        raise
     run = _Run(c, params, meta["scheme"], meta["resolution"], t_end, out, sim, meta["overrides"],
-               meta["checkpoint_every"])
+               meta["checkpoint_every"], jit)
     run.resume(arrays, meta, directory)
     return run.loop(quiet, t0)
 
@@ -139,9 +137,11 @@ def restart_case(directory, t_end=None, out=None, quiet=True):
 class _Run:
     """The time loop's state: output times, their index k, dts, timeseries rows, snapshots, VTU series."""
 
-    def __init__(self, c, params, scheme, resolution, t_end, out, sim, overrides, checkpoint_every):
+    def __init__(self, c, params, scheme, resolution, t_end, out, sim, overrides, checkpoint_every, jit):
         self.c, self.params, self.scheme, self.resolution, self.t_end = c, params, scheme, resolution, t_end
-        self.out, self.sim, self.overrides, self.every = out, sim, overrides, checkpoint_every
+        self.out, self.sim, self.overrides, self.every, self.jit = out, sim, overrides, checkpoint_every, jit
+        self.log = None                      # steps.csv (schemes with a per-step record)
+        self.compile_before = 0.0            # compile time of the run before its checkpoint (restarts)
         self.measure_at = set(c.output_times(params, t_end)) | {t_end}
         self.series_at = set(c.series_times(params, t_end))
         self.snap_at = set(c.snapshot_times(params, t_end))
@@ -184,7 +184,8 @@ class _Run:
                     params_case=self.params.as_dict(), t_end=self.t_end, checkpoint_every=self.every,
                     n_steps=self.sim.n_steps, sim=sim_header, k=self.k, errors=self.errors, rows=self.rows,
                     snaps=snaps, vtk=[[os.path.basename(f), t] for f, t in self.vtk.files],
-                    wall_time_s=self.wall_before + wall, threads=provenance()["threads"])
+                    wall_time_s=self.wall_before + wall, compile_time_s=self.compile_before + self.jit.seconds,
+                    threads=provenance()["threads"])
         return checkpoint.write(self.out, arrays, meta)
 
     def resume(self, arrays, meta, src):
@@ -209,9 +210,27 @@ class _Run:
                 shutil.copy2(os.path.join(src, "vtk", name), dst)
             self.vtk.files.append((dst, t))
         self.wall_before = meta["wall_time_s"]
+        self.compile_before = meta.get("compile_time_s", 0.0)
         self.restarted_from = dict(directory=os.path.abspath(src), step=sim.n_steps, t=sim.t)
-        if hasattr(sim, "log_step"):
-            _continue_log(sim, os.path.join(src, "steps.csv"), os.path.join(self.out, "steps.csv"))
+        if sim.RECORD_COLUMNS:
+            self.log = _continue_log(sim.n_steps, os.path.join(src, "steps.csv"), os.path.join(self.out, "steps.csv"))
+
+    def log_step(self):
+        """Append the scheme's per-step record to out/steps.csv (line-buffered: a killed run keeps its rows)."""
+        rec = self.sim.record()
+        if rec is None:
+            return
+        cols = self.sim.RECORD_COLUMNS
+        if self.log is None:
+            self.log = open(os.path.join(self.out, "steps.csv"), "w", buffering=1)
+            self.log.write(",".join(cols) + "\n")
+        self.log.write(",".join(repr(rec[c]) for c in cols) + "\n")
+
+    def timing(self, wall):
+        """wall, compile and stepping time (s) for metrics.json; compile time over the whole run (restarts too)."""
+        comp = self.compile_before + self.jit.seconds
+        return dict(wall_time_s=wall, compile_time_s=comp, stepping_time_s=wall - comp,
+                    compile=self.jit.as_dict())
 
     # ------------------------------------------------------------------ the loop
     def loop(self, quiet, t0):
@@ -247,8 +266,8 @@ class _Run:
                     self.k += 1
                 if p.vtk_every and sim.n_steps % p.vtk_every == 0:
                     vtk.write(sim)
-                if hasattr(sim, "log_step"):
-                    sim.log_step(self.out)
+                if sim.RECORD_COLUMNS:
+                    self.log_step()
                 if self.every and (sim.n_steps % self.every == 0 or self.k == len(times)):
                     self.write_checkpoint(time.perf_counter() - t0)
         except RunFailed as exc:
@@ -257,39 +276,38 @@ class _Run:
             write_state(os.path.join(self.out, "failed_state.npz"), sim)
             write_json(os.path.join(self.out, "metrics.json"), dict(
                 self.meta, status="failed", failure=exc.diagnostic, n_steps=sim.n_steps, errors=self.errors,
-                wall_time_s=wall, restarted_from=self.restarted_from, provenance=provenance()))
+                **self.timing(wall), restarted_from=self.restarted_from, provenance=provenance()))
             raise
         finally:
             if limits is not None:
                 limits.unregister()
             if bar is not None:
                 bar.close()
-            if hasattr(sim, "close_log"):
-                sim.close_log()
+            if self.log is not None:
+                self.log.close()
+                self.log = None
+            self.jit.stop()
         wall = self.wall_before + time.perf_counter() - t0
         write_series(os.path.join(self.out, "timeseries.csv"), self.rows)
         self.errors.update(c.finish(self.out, self.rows, self.snaps, p))
         dts = self.dts or [float("nan")]
+        write_state(os.path.join(self.out, "final.npz"), sim)
+        timing = self.timing(wall)
         metrics = dict(self.meta, status="ok", n_steps=sim.n_steps,
-                       dt={"min": min(dts), "max": max(dts)}, wall_time_s=wall,
-                       particle_steps_per_s=sim.nf * sim.n_steps / wall, errors=self.errors,
-                       headline_error=c.headline(p, self.t_end), provenance=provenance())
+                       dt={"min": min(dts), "max": max(dts)}, **timing,
+                       particle_steps_per_s=sim.nf * sim.n_steps / wall,
+                       particle_steps_per_stepping_s=sim.nf * sim.n_steps / max(timing["stepping_time_s"], 1e-12),
+                       errors=self.errors, headline_error=c.headline(p, self.t_end), provenance=provenance())
         if self.restarted_from is not None:
             metrics["restarted_from"] = self.restarted_from
-        metrics.update(sim.summary() if hasattr(sim, "summary") else {})
-        write_state(os.path.join(self.out, "final.npz"), sim)
+        metrics.update(sim.summary())
         write_json(os.path.join(self.out, "metrics.json"), metrics)
         return metrics
 
 
-def _continue_log(sim, src, dst):
-    """steps.csv: keep the header and the rows up to the checkpoint's step, then append to it.
-
-    Uses the integrator's ``_log`` file handle (consph.schemes.constrained.integrator.Constrained.log_step
-    opens the file for writing on its first call; here it is opened for appending).
-    """
-    if not hasattr(sim, "_log"):
-        raise checkpoint.CheckpointError(f"{type(sim).__name__} has log_step but no _log handle to continue")
+def _continue_log(n_steps, src, dst):
+    """steps.csv: keep the header and the rows up to the checkpoint's step ``n_steps``; the open file to
+    append to (None when there was nothing to keep: the next record writes the header)."""
     keep = []
     if os.path.exists(src):
         with open(src) as fh:
@@ -299,10 +317,10 @@ def _continue_log(sim, src, dst):
             ncol = lines[0].count(",")
             for line in lines[1:]:
                 head = line.split(",", 1)[0]
-                if line.count(",") == ncol and head.isdigit() and int(head) <= sim.n_steps:
+                if line.count(",") == ncol and head.isdigit() and int(head) <= n_steps:
                     keep.append(line)
     tmp = dst + ".tmp"
     with open(tmp, "w") as fh:
         fh.write("".join(line + "\n" for line in keep))
     os.replace(tmp, dst)
-    sim._log = open(dst, "a", buffering=1) if keep else None
+    return open(dst, "a", buffering=1) if keep else None

@@ -115,7 +115,7 @@ def stability(case, scheme=None, resolution=None, t_end=None, overrides=None, ru
     c0_factor search at the cfl of ``overrides`` (or the default); writes ``stability.json`` and
     ``stability.md`` into ``out`` and returns the result dict."""
     from consph.cases import get_case
-    from consph.run.simulate import get_scheme
+    from consph.schemes import get_scheme
     c = get_case(case)
     params = c.Params.from_overrides(overrides)          # bad overrides fail here, before any run
     scheme = scheme or c.default_scheme

@@ -261,13 +261,6 @@ def kinetic_energy(v, m, nf):
     return 0.5 * float(np.sum(m[:nf] * np.einsum("ij,ij->i", v[:nf], v[:nf])))
 
 
-def potential_energy(x, m, nf, g):
-    """-sum_a m_a g . x_a over fluid (J); 0 without gravity."""
-    if g is None:
-        return 0.0
-    return -float(np.sum(m[:nf] * (x[:nf] @ np.asarray(g, float))))
-
-
 def momentum(v, m, nf):
     """Total fluid momentum (dim,) (kg m/s)."""
     return (m[:nf, None] * v[:nf]).sum(axis=0)

@@ -41,13 +41,6 @@ def limits(h, cfl, visc_eig=0.0, fmax=0.0, c0=None, vmax=0.0, u_ref=None):
     return out
 
 
-def stable_dt(**kw):
-    """(dt, name of the limiting criterion) from :func:`limits`."""
-    lim = limits(**kw)
-    name = min(lim, key=lim.get)
-    return lim[name], name
-
-
 def forced_or_stable(forced, lim):
     """The forced dt if given, else the smallest of the limits ``lim`` (name -> s)."""
     return forced if forced is not None else min(lim.values())

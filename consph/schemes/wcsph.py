@@ -18,16 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from consph.schemes import timestep
-from consph.sph.boundaries import extrapolate_walls
-from consph.schemes.diagnostics import check_state
-from consph.sph.eos import Tait, density_from_pressure, pressure_from_density
 from consph.errors import check_range
+from consph.schemes import timestep
+from consph.schemes.base import Scheme
+from consph.schemes.diagnostics import check_state
 from consph.schemes.integrate import correct, max_norm, predict
+from consph.sph.boundaries import extrapolate_walls
+from consph.sph.eos import Tait, density_from_pressure, pressure_from_density
 from consph.sph.neighbours import VerletList
-from consph.sph.rates import declared_terms, ramp_body, density_gradient, fluid_rates, viscous_eigenvalue
-from consph.sph.scene import ArtificialViscosity, DensityDiffusion, Shifting, Walls
+from consph.sph.rates import density_gradient, fluid_rates, ramp_body, viscous_eigenvalue
 from consph.sph.shifting import shift
+from consph.sph.terms import RatesContext, Shifting, Walls, pack_rates
 
 
 @dataclass(frozen=True)
@@ -56,59 +57,54 @@ class WCSPHParams:
         check_range("skin", self.skin, 0.0, 1.0)
 
 
-class WCSPH:
+class WCSPH(Scheme):
     """The integrator; owns the state (``x, v, rho, p``) of a :class:`~consph.sph.scene.Scene`."""
 
     name = "wcsph"
+    STATE = ("x", "v", "rho", "p", "f", "drho", "vg", "t", "n_steps")
+    SCRATCH = ("m", "kind", "eos", "_f_new", "_drho_new", "_dr", "_dv", "_drs")
+
+    @classmethod
+    def from_case(cls, scene, p):
+        """c0 = c0_factor u_ref (case parameters ``p``, consph.cases.base.CaseParams)."""
+        return cls(scene, WCSPHParams(c0=p.c0_factor * scene.u_ref, cfl=p.cfl, dt=p.dt, rho_err_bound=p.rho_err_bound))
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
         pa = scene.particles
         self.x = scene.wrapped(pa.x)
         self.v, self.rho, self.p, self.m, self.kind = pa.v.copy(), pa.rho.copy(), pa.p.copy(), pa.m.copy(), pa.kind
-        self.nf = pa.n_fluid
+        self.nf = nf = pa.n_fluid
         self.t, self.n_steps = 0.0, 0
+        self.space = scene.pair_space()
         self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
         self.eos = Tait(scene.rho0, params.c0, params.gamma).as_array()
-        if np.any(self.p[:self.nf] != 0.0):      # an initial pressure field (e.g. hydrostatic) sets rho
-            density_from_pressure(self.p, self.nf, self.eos, self.rho)
-        self._terms(scene)
+        if np.any(self.p[:nf] != 0.0):      # an initial pressure field (e.g. hydrostatic) sets rho
+            density_from_pressure(self.p, nf, self.eos, self.rho)
+        # the declared terms' parameter arrays, None for the others (pruned by numba); the Tait pressure gradient on
+        self.terms = pack_rates(scene, RatesContext(scene.rho0, params.c0, nf, scene.dim), pressure=np.zeros(1))
+        self.walls = scene.has(Walls)
+        self.shifting = scene.term(Shifting)
         self.vg = self.v.copy()                   # no-slip ghost velocities of wall rows
-        self.f = np.zeros((self.nf, scene.dim))   # f^n
-        self.drho = np.zeros(self.nf)             # (drho/dt)^n
+        self.f = np.zeros((nf, scene.dim))        # f^n
+        self.drho = np.zeros(nf)                  # (drho/dt)^n
         self._f_new, self._drho_new = np.zeros_like(self.f), np.zeros_like(self.drho)
+        self._dr, self._dv, self._drs = np.zeros_like(self.f), np.zeros_like(self.f), np.zeros(nf)  # shifting scratch
         self.rates(self.f, self.drho)
-        self.visc_eig = viscous_eigenvalue(self)
+        self.visc_eig = viscous_eigenvalue(scene, self.neighbours, self.x, self.rho, self.m, nf, self.terms)
         timestep.check_forced(self.params.dt, self.dt_limits())
-
-    def _terms(self, scene):
-        """Parameter arrays of the declared terms; None for the others (pruned by numba)."""
-        av = scene.term(ArtificialViscosity)
-        dd = scene.term(DensityDiffusion)
-        self._visc, self._morris, self._body = declared_terms(scene, scene.rho0)
-        self._av = np.array([av.alpha, self.params.c0]) if av and av.alpha > 0 else None
-        self._dd = np.array([dd.delta, self.params.c0]) if dd and dd.delta > 0 else None
-        # Antuono et al. (2010): the renormalised density gradient, refreshed before every RATES
-        self._grad_rho = np.zeros((self.nf, scene.dim)) if self._dd is not None and dd.form == "antuono" else None
-        self._walls = scene.has(Walls)
-        self._pressure = np.zeros(1)
-        self._shifting = scene.term(Shifting)
 
     def rates(self, f, drho):
         """Seed steps 2-3: EOS, wall extrapolation, RATES at the current state, into f, drho."""
-        s = self.scene
         nl = self.neighbours.update(self.x)
         pressure_from_density(self.rho, self.nf, self.eos, self.p)
-        b = s.box
-        if self._walls:
-            extrapolate_walls(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x,
-                              b.length, b.periodic, self.v, self.rho, self.p, self._body, self.eos, self.vg)
-        if self._grad_rho is not None:
-            density_gradient(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x, b.length,
-                             b.periodic, self.rho, self.m, self._grad_rho)
-        fluid_rates(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, self.x, b.length,
-                    b.periodic, self.v, self.vg, self.rho, self.p, self.m, self._pressure, self._visc, self._morris, self._av,
-                    self._body, self._dd, None, f, drho, self._grad_rho)
+        if self.walls:
+            extrapolate_walls(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p,
+                              self.terms.body, self.eos, self.vg)
+        if self.terms.grad_rho is not None:
+            density_gradient(self.nf, self.space, nl.offsets, nl.indices, self.x, self.rho, self.m, self.terms.grad_rho)
+        fluid_rates(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.vg, self.rho, self.p, self.m,
+                    self.terms, f, drho)
 
     def dt_limits(self):
         """The stability limits (s) at the current state."""
@@ -117,29 +113,21 @@ class WCSPH:
         return timestep.limits(h=self.scene.h, cfl=self.params.cfl, visc_eig=self.visc_eig, fmax=fmax,
                                c0=self.params.c0, vmax=vmax)
 
-    def stable_dt(self):
-        """Forced dt if given, else the smallest limit."""
-        return timestep.forced_or_stable(self.params.dt, self.dt_limits())
-
     def step(self, dt):
         """Advance by ``dt`` (s)."""
         b = self.scene.box
         # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n, rho^{n+1/2}
         predict(self.nf, dt, self.x, self.v, self.f, self.rho, self.drho, self.kind, b.lo, b.length, b.periodic)
         # (gravity ramp: the body force of RATES at t^{n+1}, Gravity.factor)
-        ramp_body(self.scene, self._body, self.t + dt)
+        ramp_body(self.scene, self.terms.body, self.t + dt)
         # 2-3. EOS p(rho^{n+1/2}); RATES f^{n+1/2}, (drho/dt)^{n+1/2}
         self.rates(self._f_new, self._drho_new)
         # 4. corrector: v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n), rho^{n+1} likewise
         correct(self.nf, dt, self.v, self.f, self._f_new, self.rho, self.drho, self._drho_new)
         # 5. optional particle shifting, delta r = -D grad C (Lind et al. 2012)
-        if self._shifting is not None:
-            s, nl = self.scene, self.neighbours.nl
-            if not hasattr(self, "_dr"):
-                self._dr, self._dv, self._drs = np.zeros_like(self.f), np.zeros_like(self.f), np.zeros(self.nf)
-            shift(self.nf, s.kernel.kid, s.h, s.kernel.support, nl.offsets, nl.indices, nl.rij, nl.dist, self.x,
-                  self.v, self.rho, self.m, self._shifting.A, dt, self._dr, self._dv, self._drs, b.lo, b.length,
-                  b.periodic, self._shifting.speed(s.u_ref))
+        if self.shifting is not None:
+            shift(self.nf, self.space, self.neighbours.nl, self.x, self.v, self.rho, self.m, self.shifting.A, dt,
+                  self._dr, self._dv, self._drs, self.shifting.speed(self.scene.u_ref))
         self.t += dt
         self.n_steps += 1
         return check_state(self.x, self.v, self.rho, self.nf, b, self.scene.rho0,
@@ -152,6 +140,7 @@ class WCSPH:
 
     def resolved(self):
         """Scheme parameters resolved for this scene, for metrics.json."""
-        return {"c0": self.params.c0, "gamma": self.params.gamma, "h": self.scene.h, "dx": self.scene.dx,
+        return {"c0": self.params.c0, "gamma": self.params.gamma, "cfl": self.params.cfl, "dt": self.params.dt,
+                "rho_err_bound": self.params.rho_err_bound, "h": self.scene.h, "dx": self.scene.dx,
                 "rho0": self.scene.rho0, "kernel": self.scene.kernel.name, "skin": self.params.skin,
                 "terms": [type(t).__name__ for t in self.scene.terms]}

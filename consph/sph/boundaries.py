@@ -18,15 +18,32 @@ from consph.sph.kernels import norm, w_q
 from consph.sph.neighbours import pair_vector
 
 
-@njit(cache=True, parallel=True)
-def extrapolate_walls(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg):
+def extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, eos, vg, pressure=True):
     """Wall rows nf .. N-1: ghost velocity ``vg`` and, if ``eos`` is given, p and rho.
 
     Parameters
     ----------
+    space : PairSpace       kernel and domain (consph.sph.scene.Scene.pair_space)
+    x, v, vg : (N, dim)     positions (m), velocities and ghost velocities (m/s)
+    rho, p : (N,)           density (kg/m^3) and pressure (Pa)
     body : (dim,) or None   body acceleration g (m/s^2); walls are not accelerated
-    eos : (3,) or None      (rho0, c0, gamma); None leaves p and rho of walls alone
+    eos : (3,) or None      (rho0, c0, gamma) of the Tait EOS for the wall density (Eq. 28); None
+                            leaves rho alone
+    pressure : bool         extrapolate the wall pressure p (Eq. 27); False leaves p alone
     """
+    _extrapolate(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, rho,
+                 p, body, eos, vg, pressure)
+
+
+def wall_pressure(nf, space, offsets, indices, x, v, rho, p, body):
+    """Wall rows nf .. N-1 of ``p`` (Pa) from the fluid (Adami et al. 2012, Eq. 27, with the body force),
+    nothing else changed (the constrained scheme's pressure of walls without multipliers)."""
+    _extrapolate(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, rho,
+                 p, body, None, np.empty_like(v), True)
+
+
+@njit(cache=True, parallel=True)
+def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg, pressure):
     n, dim = v.shape
     c = norm(kid, dim, h)
     rmax = support * h
@@ -46,7 +63,7 @@ def extrapolate_walls(nf, kid, h, support, offsets, indices, x, length, periodic
                 continue
             W = c * w_q(kid, r / h, dim)
             sw += W
-            if eos is not None:
+            if pressure:
                 gr = 0.0
                 if body is not None:
                     for d in range(dim):
@@ -57,12 +74,12 @@ def extrapolate_walls(nf, kid, h, support, offsets, indices, x, length, periodic
         if sw > 0.0:
             for d in range(dim):
                 vg[w, d] = 2.0 * v[w, d] - vg[w, d] / sw   # Adami et al. 2012, Eqs. 22-23
-            if eos is not None:
+            if pressure:
                 p[w] = sp / sw
         else:
             for d in range(dim):
                 vg[w, d] = v[w, d]
-            if eos is not None:
+            if pressure:
                 p[w] = 0.0
         if eos is not None:
             rho[w] = tait_density(p[w], eos[0], eos[1], eos[2])  # Adami et al. 2012, Eq. 28

@@ -23,6 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
+from consph.registry import Registry
+
 CUBIC_SPLINE, QUINTIC_SPLINE, WENDLAND_C2, WENDLAND_C4 = 0, 1, 2, 3
 
 # sigma_d for dim = 1, 2, 3 (index dim - 1); support radius in units of h.
@@ -102,6 +104,15 @@ def norm(kid, dim, h):
     return _NORM[kid, dim - 1] / h ** dim
 
 
+@njit(cache=True, inline="always")
+def gradient_factor(kid, c, h, rmax, r, dim):
+    """The pair-loop prologue: F_ab = (dW/dr) / r_ab, so that grad_a W_ab = F_ab r_ab, for 0 < r < rmax;
+    0 outside the support and for r = 0 (the loops skip F == 0).  ``c`` = norm(kid, dim, h) / h."""
+    if r >= rmax or r == 0.0:
+        return 0.0
+    return c * dw_q(kid, r / h, dim) / r
+
+
 @dataclass(frozen=True)
 class Kernel:
     """A kernel of the registry: ``kid`` for jitted loops, ``support`` in units of h."""
@@ -138,13 +149,7 @@ def _dw_array(kid, r, h, dim):
     return out
 
 
-class _Registry(dict):
-    def __missing__(self, name):
-        from consph.errors import ParameterError
-        raise ParameterError("kernel", name, "one of " + ", ".join(self))
-
-
-KERNELS = _Registry({
+KERNELS = Registry("kernel", {
     "cubic_spline": Kernel("cubic_spline", CUBIC_SPLINE, float(_SUPPORT[0])),
     "quintic_spline": Kernel("quintic_spline", QUINTIC_SPLINE, float(_SUPPORT[1])),
     "wendland_c2": Kernel("wendland_c2", WENDLAND_C2, float(_SUPPORT[2])),

@@ -10,7 +10,6 @@ import numpy as np
 from consph.errors import ParameterError, check_range
 
 FLUID, WALL, MOVING_WALL = 0, 1, 2
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", MOVING_WALL: "moving wall"}
 
 
 @dataclass
@@ -59,13 +58,6 @@ class Particles:
 
     def copy(self):
         return Particles(*(a.copy() for a in (self.x, self.v, self.rho, self.p, self.m, self.kind)))
-
-    @staticmethod
-    def concatenate(parts):
-        parts = [p for p in parts if p.n]
-        cat = [np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "v", "rho", "p", "m", "kind")]
-        order = np.argsort(cat[-1], kind="stable")
-        return Particles(*(c[order] for c in cat))
 
 
 def lattice(lo, hi, dx):

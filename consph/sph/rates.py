@@ -26,38 +26,34 @@ References
 import numpy as np
 from numba import njit, prange
 
-from consph.sph.kernels import dw_q, norm
+from consph.sph.kernels import gradient_factor, norm
 from consph.sph.neighbours import pair_vector
 from consph.sph.pairs import (antuono_diffusion, artificial_viscosity, constraint_force, continuity, density_diffusion,
                     laminar_viscosity, morris_viscosity, pressure_gradient)
 
 
-@njit(cache=True, parallel=True)
-def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, vg, rho, p, m,
-                pressure, viscosity, morris, artvisc, body, diffusion, constraint, acc, drho, grad_rho=None):
-    """dv/dt and drho/dt of the fluid particles.
+def fluid_rates(nf, space, offsets, indices, x, v, vg, rho, p, m, terms, acc, drho):
+    """dv/dt and drho/dt of the fluid particles, into ``acc`` (nf, dim) (m/s^2) and ``drho`` (nf,) (kg/m^3/s).
 
     Parameters
     ----------
     nf : int                      number of fluid particles (rows 0 .. nf-1)
-    kid, h, support               kernel id, smoothing length (m), support / h
-    offsets, indices              CSR neighbour lists (see consph.sph.neighbours)
-    x, length, periodic           positions (N, dim) and the box: pair vectors r_ab are
-                                  computed here (consph.sph.neighbours.pair_vector)
-    v, vg : (N, dim)              velocities; wall ghost velocities in rows >= nf
+    space : PairSpace             kernel and domain (consph.sph.scene.Scene.pair_space)
+    offsets, indices              CSR neighbour lists (consph.sph.neighbours)
+    x, v, vg : (N, dim)           positions, velocities; wall ghost velocities in rows >= nf
     rho, p, m : (N,)              density (kg/m^3), pressure (Pa), mass (kg)
-    pressure : (1,) or None       Tait pressure gradient on
-    viscosity : (1,) or None      (mu,) Monaghan-Cleary viscosity, dynamic mu (Pa s)
-    morris : (1,) or None         (mu,) Morris et al. (1997) viscosity
-    artvisc : (2,) or None        (alpha, c) Monaghan artificial viscosity
-    body : (dim,) or None         uniform body acceleration (m/s^2)
-    diffusion : (2,) or None      (delta, c0) delta-SPH density diffusion
-    constraint : (N + 1,) or None (lam_0 .. lam_{N-1}, rho0) constraint force
-    acc : (nf, dim), drho : (nf,) outputs (m/s^2, kg/m^3/s)
-    grad_rho : (nf, dim) or None  renormalised density gradients (kg/m^4, :func:`density_gradient`):
-                                  given, the diffusion is Antuono et al. (2010)'s; None, Molteni &
-                                  Colagrossi (2009)'s
+    terms : RatesTerms            the declared terms' parameter arrays, None where undeclared
+                                  (consph.sph.terms.pack_rates)
     """
+    _rates(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, vg, rho, p, m,
+           terms.pressure, terms.viscosity, terms.morris, terms.artvisc, terms.body, terms.diffusion,
+           terms.constraint, terms.rho0, acc, drho, terms.grad_rho)
+
+
+@njit(cache=True, parallel=True)
+def _rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, vg, rho, p, m,
+           pressure, viscosity, morris, artvisc, body, diffusion, constraint, rho0, acc, drho, grad_rho):
+    """The lifting loop of :func:`fluid_rates`: every optional term as its own argument (None: pruned)."""
     dim = v.shape[1]
     c = norm(kid, dim, h) / h
     rmax = support * h
@@ -70,9 +66,9 @@ def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, v
         for q in range(offsets[a], offsets[a + 1]):
             b = indices[q]
             r = pair_vector(x, a, b, length, periodic, rab)
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, r, dim)   # grad_a W_ab = F r_ab
+            if F == 0.0:
                 continue
-            F = c * dw_q(kid, r / h, dim) / r          # grad_a W_ab = F r_ab
             vdotr = 0.0
             for d in range(dim):
                 vdotr += (v[a, d] - v[b, d]) * rab[d]
@@ -80,7 +76,7 @@ def fluid_rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, v
             if pressure is not None:
                 s += pressure_gradient(m[b], p[a], rho[a], p[b], rho[b])
             if constraint is not None:
-                s += constraint_force(m[a], m[b], constraint[a], constraint[b], constraint[-1])
+                s += constraint_force(m[a], m[b], constraint[a], constraint[b], rho0)
             if viscosity is not None:
                 vgdotr = vdotr
                 if b >= nf:
@@ -117,8 +113,7 @@ def _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22):
 DET_MIN = 1e-3   # det of the kernel moment matrix below which <grad rho> is set to 0 (1 on a full lattice)
 
 
-@njit(cache=True, parallel=True)
-def density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic, rho, m, grad):
+def density_gradient(nf, space, offsets, indices, x, rho, m, grad):
     """Renormalised density gradient of the fluid rows, from fluid neighbours, into ``grad`` (nf, dim).
 
     <grad rho>_a = L_a sum_b (rho_b - rho_a) grad_a W_ab V_b with
@@ -128,6 +123,13 @@ def density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic,
     of them) the gradient is set to 0 and that particle's diffusion reverts to Molteni &
     Colagrossi's.  Units: rho (kg/m^3), grad (kg/m^4).
     """
+    _density_gradient(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic,
+                      rho, m, grad)
+    return grad
+
+
+@njit(cache=True, parallel=True)
+def _density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic, rho, m, grad):
     dim = x.shape[1]
     c = norm(kid, dim, h) / h
     rmax = support * h
@@ -142,9 +144,10 @@ def density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic,
             if b >= nf:
                 continue
             r = pair_vector(x, a, b, length, periodic, rab)
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, r, dim)
+            if F == 0.0:
                 continue
-            FV = c * dw_q(kid, r / h, dim) / r * m[b] / rho[b]     # grad_a W_ab V_b = FV r_ab
+            FV = F * m[b] / rho[b]                                  # grad_a W_ab V_b = FV r_ab
             r0 = rab[0]
             r1 = rab[1] if dim > 1 else 0.0
             r2 = rab[2] if dim > 2 else 0.0
@@ -176,54 +179,41 @@ def density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic,
     return grad
 
 
-def declared_terms(scene, rho0):
-    """Parameter arrays of a scene's viscosity and body force: (monaghan, morris, body).
-
-    Each is an array or None (None: not declared, pruned from RATES); mu = rho0 nu.
-    """
-    from consph.sph.scene import Viscosity
-    visc = scene.term(Viscosity)
-    nu = visc.nu if visc else 0.0
-    mu = np.array([rho0 * nu]) if nu > 0 else None
-    return (mu if visc and visc.form == "monaghan" else None, mu if visc and visc.form == "morris" else None,
-            scene.body_acceleration(0.0))
-
-
 def ramp_body(scene, body, t):
-    """Refresh ``body`` (the array declared_terms returned) in place for time t (s) when the
-    scene ramps gravity in (Gravity.ramp); a no-op otherwise."""
+    """Refresh ``body`` (the RatesTerms field) in place for time t (s) when the scene ramps gravity in
+    (Gravity.ramp); a no-op otherwise."""
     if body is not None and scene.ramped():
         body[:] = scene.body_acceleration(t)
 
 
-def viscous_eigenvalue(sim, artvisc=None, iters=60):
-    """Largest |eigenvalue| (1/s) of the linear map v -> viscous dv/dt at frozen positions.
+def viscous_eigenvalue(scene, neighbours, x, rho, m, nf, terms, artificial=False, iters=60):
+    """Largest |eigenvalue| (1/s) of the linear map v -> viscous dv/dt at frozen positions ``x``.
 
-    ``sim`` is an integrator (its scene, x, rho, m, neighbour lists and ``_visc``,
-    ``_morris``); walls are held at rest, with their no-slip ghost velocities.
-    ``artvisc`` (alpha, c) adds Monaghan's artificial viscosity (piecewise linear: it acts
-    on approaching pairs only; the iteration then estimates the largest growth factor).
-    Power iteration from a fixed pseudo-random start (deterministic).  0 without viscosity.
+    ``terms``: the scheme's RatesTerms, of which the viscous fields are used (laminar and
+    Morris; with ``artificial`` also Monaghan's artificial viscosity, which is piecewise
+    linear: it acts on approaching pairs only, and the iteration then estimates the largest
+    growth factor);
+    walls are held at rest, with their no-slip ghost velocities.  Power iteration from a
+    fixed pseudo-random start (deterministic).  0 without viscosity.
     """
-    if sim._visc is None and sim._morris is None and artvisc is None:
-        return 0.0
     from consph.sph.boundaries import extrapolate_walls
-    s, nl, nf = sim.scene, sim.neighbours.nl, sim.nf
-    k, b, dim = s.kernel, s.box, s.dim
+    from consph.sph.terms import viscous_only
+    visc = viscous_only(terms, artificial)
+    if visc.viscosity is None and visc.morris is None and visc.artvisc is None:
+        return 0.0
+    nl, space, dim = neighbours.nl, scene.pair_space(), scene.dim
     rng = np.random.default_rng(12345)
-    n = sim.m.size
+    n = m.size
     u = np.zeros((n, dim))
     u[:nf] = rng.standard_normal((nf, dim))
     acc, drho, vg = np.zeros((nf, dim)), np.zeros(nf), np.zeros((n, dim))
-    p, rho = np.zeros(n), sim.rho.copy()
+    p, rho = np.zeros(n), rho.copy()
     lam = 0.0
     for _ in range(iters):
         u[:nf] /= np.linalg.norm(u[:nf])
         if n > nf:
-            extrapolate_walls(nf, k.kid, s.h, k.support, nl.offsets, nl.indices, sim.x, b.length, b.periodic,
-                              u, rho, p, None, None, vg)
-        fluid_rates(nf, k.kid, s.h, k.support, nl.offsets, nl.indices, sim.x, b.length, b.periodic, u, vg, rho, p,
-                    sim.m, None, sim._visc, sim._morris, artvisc, None, None, None, acc, drho)
+            extrapolate_walls(nf, space, nl.offsets, nl.indices, x, u, rho, p, None, None, vg, pressure=False)
+        fluid_rates(nf, space, nl.offsets, nl.indices, x, u, vg, rho, p, m, visc, acc, drho)
         lam = float(np.linalg.norm(acc))
         u[:nf] = acc
     return lam

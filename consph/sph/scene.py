@@ -13,7 +13,7 @@ Example (a 2D column in a box, in the README)::
                 terms=[sc.Gravity((0, -9.81)), sc.Viscosity(1e-6), sc.Walls(), sc.FreeSurface()],
                 h_factor=1.3, kernel="cubic_spline", u_ref=2.0)
 """
-import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,112 +22,13 @@ from consph.errors import ParameterError, check_range
 from consph.sph.kernels import Kernel, get_kernel
 from consph.sph.neighbours import Box, build
 from consph.sph.particles import FLUID, WALL, Particles, lattice, polyline_layers
+from consph.sph.terms import (TERMS, ArtificialViscosity, BodyForce, DensityDiffusion, FreeSurface,  # noqa: F401
+                              Gravity, Shifting, Viscosity, Walls)
 
 
-VISCOSITY_FORMS = ("monaghan", "morris")
-
-
-@dataclass(frozen=True)
-class Viscosity:
-    """Laminar viscosity, kinematic nu (m^2/s) >= 0, in one of two discrete forms.
-
-    form = "monaghan": the seed's 2 (d + 2) form (Monaghan 2005; Cleary 1998), which
-    conserves angular momentum; "morris": Morris et al. (1997, Eq. 8), whose lattice
-    error on a square lattice is far smaller (see consph/pairs.py and the README).
-    """
-    nu: float
-    form: str = "monaghan"
-
-    def __post_init__(self):
-        check_range("nu", self.nu, 0.0)
-        if self.form not in VISCOSITY_FORMS:
-            raise ParameterError("viscosity", self.form, "one of " + ", ".join(VISCOSITY_FORMS))
-
-
-@dataclass(frozen=True)
-class ArtificialViscosity:
-    """Monaghan (1992) artificial viscosity, alpha >= 0 (beta = 0)."""
-    alpha: float
-
-    def __post_init__(self):
-        check_range("alpha", self.alpha, 0.0, 10.0)
-
-
-@dataclass(frozen=True)
-class BodyForce:
-    """Uniform body acceleration on the fluid (m/s^2), e.g. a driving pressure gradient."""
-    accel: tuple
-
-
-@dataclass(frozen=True)
-class Gravity:
-    """Gravitational acceleration vector (m/s^2); enters E_pot and the wall pressure.
-
-    ramp : time (s) over which gravity is switched on, g(t) = g (1 - cos(pi t / ramp)) / 2 for
-        t < ramp (a smooth start from rest; zero slope at both ends), 0 for a constant g.
-    """
-    g: tuple
-    ramp: float = 0.0
-
-    def __post_init__(self):
-        check_range("Gravity.ramp", self.ramp, 0.0)
-
-    def factor(self, t):
-        """The ramp factor in [0, 1] at time t (s)."""
-        if self.ramp == 0.0 or t >= self.ramp:
-            return 1.0
-        return 0.5 * (1.0 - math.cos(math.pi * t / self.ramp))
-
-
-DIFFUSION_FORMS = ("molteni", "antuono")
-
-
-@dataclass(frozen=True)
-class DensityDiffusion:
-    """delta-SPH density diffusion, 0 <= delta <= 1, in one of two forms.
-
-    form = "molteni": Molteni & Colagrossi (2009, Eq. 9), psi_ab = 2 (rho_b - rho_a) r_ba / r^2;
-    "antuono": Antuono et al. (2010, Eqs. 4-5), the same with the renormalised density gradient
-    subtracted, zero for a linear (hydrostatic) density field also at a free surface (see
-    consph/pairs.py and consph.sph.rates.density_gradient).
-    """
-    delta: float
-    form: str = "molteni"
-
-    def __post_init__(self):
-        check_range("delta", self.delta, 0.0, 1.0)
-        if self.form not in DIFFUSION_FORMS:
-            raise ParameterError("diffusion", self.form, "one of " + ", ".join(DIFFUSION_FORMS))
-
-
-@dataclass(frozen=True)
-class Walls:
-    """Wall particles with Adami et al. (2012) pressure and no-slip velocity."""
-
-
-@dataclass(frozen=True)
-class FreeSurface:
-    """The fluid has a free surface: particles may separate (unilateral constraints)."""
-
-
-@dataclass(frozen=True)
-class Shifting:
-    """Particle shifting (consph.sph.shifting), A in (0, 6]; no free surface.  scale "local":
-    D = A h |v_a| dt (Lind et al. 2012); "global": D = A h u_ref dt (Xu et al. 2009)."""
-    A: float = 2.0
-    scale: str = "local"
-
-    def __post_init__(self):
-        check_range("shifting.A", self.A, 0.0, 6.0, lo_open=True)
-        if self.scale not in ("local", "global"):
-            raise ParameterError("shifting.scale", self.scale, "'local' or 'global'")
-
-    def speed(self, u_ref):
-        """The u_global argument of consph.sph.shifting.shift: -1 (local) or u_ref (m/s)."""
-        return float(u_ref) if self.scale == "global" else -1.0
-
-
-TERMS = (Viscosity, ArtificialViscosity, BodyForce, Gravity, DensityDiffusion, Walls, FreeSurface, Shifting)
+PairSpace = namedtuple("PairSpace", ("kid", "h", "support", "lo", "length", "periodic"))
+PairSpace.__doc__ = """What every pair loop needs besides the particles: kernel id, smoothing length h (m),
+support (units of h), and the domain's lower corner, lengths (m) and periodic flags (dim,)."""
 
 
 @dataclass(frozen=True)
@@ -211,14 +112,14 @@ class Scene:
         found = False
         for t in self.terms:
             if isinstance(t, (BodyForce, Gravity)):
-                vec = np.asarray(t.accel if isinstance(t, BodyForce) else t.g, dtype=np.float64)
-                if vec.shape != (self.dim,):
-                    raise ParameterError(type(t).__name__, vec.tolist(), f"a vector of length {self.dim}")
-                if isinstance(t, Gravity) and time is not None:
-                    vec = vec * t.factor(time)
-                acc += vec
+                acc += t.vector(self.dim, time)
                 found = True
         return acc if found else None
+
+    def pair_space(self):
+        """The :data:`PairSpace` of the pair loops (kernel and domain)."""
+        k, b = self.kernel, self.box
+        return PairSpace(k.kid, self.h, k.support, b.lo, b.length, b.periodic)
 
     def ramped(self):
         """True when gravity is ramped in (the integrators then update the body force every step)."""

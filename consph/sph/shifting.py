@@ -35,20 +35,24 @@ References
 import numpy as np
 from numba import njit, prange
 
-from consph.sph.kernels import dw_q, norm
+from consph.sph.kernels import gradient_factor, norm
 
-SCALES = ("local", "global")
+def shift(nf, space, nl, x, v, rho, m, A, dt, dr, dv, drho, u_global=-1.0):
+    """Shift fluid rows in place; work arrays dr, dv (nf, dim) and drho (nf) get the increments.
+
+    ``space``: kernel and domain (consph.sph.scene.Scene.pair_space); ``nl``: the neighbour lists
+    (their pair vectors rij and distances).  u_global < 0: D = A h |v_a| dt (local, Lind et al.
+    2012); else D = A h u_global dt (global speed, m/s).  Three gather passes (displacement;
+    increments of v and rho from the unshifted fields; update), so every thread reads only
+    fields no other thread writes.
+    """
+    _shift(nf, space.kid, space.h, space.support, nl.offsets, nl.indices, nl.rij, nl.dist, x, v, rho, m, A, dt,
+           dr, dv, drho, space.lo, space.length, space.periodic, u_global)
 
 
 @njit(cache=True, parallel=True)
-def shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt, dr, dv, drho,
-          lo, length, periodic, u_global=-1.0):
-    """Shift fluid rows in place; work arrays dr, dv (nf, dim) and drho (nf) get the increments.
-
-    u_global < 0: D = A h |v_a| dt (local, Lind et al. 2012); else D = A h u_global dt
-    (global speed, m/s).  Three gather passes (displacement; increments of v and rho from
-    the unshifted fields; update), so every thread reads only fields no other thread writes.
-    """
+def _shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt, dr, dv, drho,
+           lo, length, periodic, u_global):
     dim = x.shape[1]
     c = norm(kid, dim, h) / h
     rmax = support * h
@@ -63,11 +67,11 @@ def shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt,
         for d in range(dim):
             dr[a, d] = 0.0
         for q in range(offsets[a], offsets[a + 1]):
-            r = dist[q]
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            if F == 0.0:
                 continue
             b = indices[q]
-            F = c * dw_q(kid, r / h, dim) / r * m[b] / rho[b]
+            F = F * m[b] / rho[b]
             for d in range(dim):
                 dr[a, d] -= D * F * rij[q, d]            # delta r_a = -D grad C_a
     for a in prange(nf):
@@ -75,11 +79,11 @@ def shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt,
         for d in range(dim):
             dv[a, d] = 0.0
         for q in range(offsets[a], offsets[a + 1]):
-            r = dist[q]
             b = indices[q]
-            if r >= rmax or r == 0.0 or b >= nf:
+            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            if F == 0.0 or b >= nf:
                 continue
-            F = c * dw_q(kid, r / h, dim) / r * m[b] / rho[b]
+            F = F * m[b] / rho[b]
             proj = 0.0
             for d in range(dim):
                 proj += dr[a, d] * F * rij[q, d]         # delta r_a . V_b grad_a W_ab

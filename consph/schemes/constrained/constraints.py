@@ -43,7 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
-from consph.sph.kernels import dw_q, norm, w_q
+from consph.sph.kernels import gradient_factor, norm, w_q
 
 
 @njit(cache=True, parallel=True)
@@ -99,10 +99,9 @@ def _self_grad(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g
         for d in range(dim):
             g[j, d] = 0.0
         for q in range(offsets[j], offsets[j + 1]):
-            r = dist[q]
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            if F == 0.0:
                 continue
-            F = c * dw_q(kid, r / h, dim) / r
             s = m[indices[q]] * F / rho0
             for d in range(dim):
                 g[j, d] += s * rij[q, d]
@@ -134,9 +133,9 @@ def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
         for q in range(offsets[j], offsets[j + 1]):
             i = indices[q]
             r = dist[q]
-            if i >= nf or r >= rmax or r == 0.0:
+            if i >= nf or r >= rmax or r == 0.0:           # the pairs _jac_count counted
                 continue
-            F = c * dw_q(kid, r / h, dim) / r
+            F = gradient_factor(kid, c, h, rmax, r, dim)
             s = -m[i] * F / rho0                     # grad_i W_ij = F r_ij = -F r_ji
             for d in range(dim):
                 jcol[p] = i * dim + d
@@ -181,11 +180,10 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
         for d in range(dim):
             out[i, d] = 0.0
         for q in range(offsets[i], offsets[i + 1]):
-            r = dist[q]
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            if F == 0.0:
                 continue
             k = indices[q]
-            F = c * dw_q(kid, r / h, dim) / r
             s = lam[i] * m[k]
             if k < lam.size:                      # wall rows carry multipliers when they are constraints
                 s += lam[k] * m[i]
@@ -207,11 +205,10 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
     for j in prange(nf):
         s = 0.0
         for q in range(offsets[j], offsets[j + 1]):
-            r = dist[q]
-            if r >= rmax or r == 0.0:
+            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            if F == 0.0:
                 continue
             k = indices[q]
-            F = c * dw_q(kid, r / h, dim) / r
             du = 0.0
             for d in range(dim):
                 uj = u[j, d] if j < u.shape[0] else 0.0
@@ -220,39 +217,6 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
             s += m[k] * F * du
         out[j] = s / rho0
 
-
-@njit(cache=True, parallel=True)
-def a_diagonal(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, coef, g, out):
-    """Diagonal of A = coef J M^-1 J^T: coef (|grad_j sigma_j|^2 / m_j + sum_i |grad_i sigma_j|^2 / m_i).
-
-    ``nf`` constraint rows; ``g`` (n_fluid, dim) holds grad_j sigma_j of the moving rows
-    (from :func:`self_gradient`).
-    """
-    c = norm(kid, dim, h) / h
-    rmax = support * h
-    nmove = g.shape[0]
-    for j in prange(nf):
-        s = 0.0
-        if j < nmove:
-            for d in range(dim):
-                s += g[j, d] * g[j, d]
-            s /= m[j]
-        for q in range(offsets[j], offsets[j + 1]):
-            i = indices[q]
-            r = dist[q]
-            if i >= nmove or r >= rmax or r == 0.0:
-                continue
-            F = c * dw_q(kid, r / h, dim) / r
-            gi = m[i] * F * r / rho0
-            s += gi * gi / m[i]
-        out[j] = coef * s
-
-
-def self_gradient(nf, kernel, h, nl, m, rho0, dim, out=None):
-    """grad_j sigma_j (1/m), (nf, dim)."""
-    out = np.empty((nf, dim)) if out is None else out
-    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, out)
-    return out
 
 
 # ---------------------------------------------------------------------------------------
@@ -278,9 +242,9 @@ def _pair_fill(nc, kid, h, support, dim, offsets, indices, rij, dist, rho0, gptr
         p = gptr[j]
         for q in range(offsets[j], offsets[j + 1]):
             r = dist[q]
-            if r >= rmax or r == 0.0:
+            if r >= rmax or r == 0.0:                      # the pairs _pair_count counted
                 continue
-            F = c * dw_q(kid, r / h, dim) / r
+            F = gradient_factor(kid, c, h, rmax, r, dim)
             gidx[p] = indices[q]
             for d in range(dim):
                 gvec[p, d] = F * rij[q, d] / rho0

@@ -54,8 +54,6 @@ import scipy.sparse as sp
 from consph.schemes.constrained.constraints import jacobian
 from consph.errors import ParameterError
 
-REBUILD_ITERS = 40        # a solve needing more CG iterations than this rebuilds the hierarchy next time
-
 
 def require_pyamg():
     """Import pyamg or raise ParameterError naming the extra."""
@@ -77,8 +75,9 @@ def explicit(op, scene, nl, m, rho0):
 class AMGCache:
     """A smoothed-aggregation hierarchy kept across solves; see the module docstring."""
 
-    def __init__(self):
+    def __init__(self, rebuild_iters=40):
         self.ml, self.n, self.stale, self.builds, self.setup_s = None, -1, True, 0, 0.0
+        self.rebuild_iters = rebuild_iters    # a solve needing more CG iterations rebuilds the hierarchy next time
 
     def get(self, op, scene, nl, m, rho0):
         """The V-cycle for ``op``, rebuilt when stale or of another size."""
@@ -100,7 +99,7 @@ class AMGCache:
         return self.ml.solve(r / self.scale, x0=np.zeros_like(r), tol=1e-30, maxiter=1, cycle="V")
 
     def note(self, iters):
-        if iters > REBUILD_ITERS:
+        if iters > self.rebuild_iters:
             self.stale = True
 
 

@@ -15,7 +15,7 @@ local exact solves do what the coarse space cannot: non-overlapping blocks of 3 
 15, 9 and 18; an incomplete LU of the explicit A (drop 1e-3) 6, but at a setup cost of
 thousands of products.
 
-The preconditioner.  The constraint rows are binned on ``NGRIDS`` cell grids of
+The preconditioner.  The constraint rows are binned on ``ngrids`` cell grids of
 ``block`` particle spacings, the second shifted by half a block along every axis.  On
 every block B of every grid the dense principal submatrix A_BB is assembled from the
 pair gradients (A_jk = coef sum_i (1/m_i) grad_i sigma_j . grad_i sigma_k + eps delta_jk,
@@ -40,13 +40,9 @@ References
 import numpy as np
 from numba import get_num_threads, get_thread_id, njit, prange
 
-BLOCK = 6.0          # block edge, in particle spacings
-NGRIDS = 2           # the block grids: unshifted and shifted by half a block
-# measured on the developed periodic box (N = 1e4, one thread, ms per step, setup included):
-# 2 grids of 4 / 5 / 6 / 8 dx blocks 172 / 157 / 152 / 180; one grid of 6 / 8 dx blocks 231 / 262
 
 
-def blocks(x, dx, box, block=BLOCK, ngrids=NGRIDS):
+def blocks(x, dx, box, block, ngrids):
     """Bin the rows at positions ``x`` (n, dim) into cell blocks on ``ngrids`` shifted grids.
 
     Returns (grid_ptr (ngrids+1,), bptr (nblocks+1,), brows (ngrids * n,)): the blocks of
@@ -203,7 +199,7 @@ def _apply(grid_ptr, bptr, brows, fptr, fval, w, r, z):
 class Schwarz:
     """The preconditioner of an operator (consph.schemes.constrained.solvers.Operator) at row positions ``x``."""
 
-    def __init__(self, op, x, dx, box, block=BLOCK, ngrids=NGRIDS):
+    def __init__(self, op, x, dx, box, block, ngrids):
         self.grid_ptr, self.bptr, self.brows = blocks(x[:op.nf], dx, box, block, ngrids)
         sizes = np.diff(self.bptr)
         self.fptr = np.zeros(sizes.size + 1, np.int64)

@@ -78,11 +78,6 @@ from numba import njit
 from consph.schemes.constrained.constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
 from consph.schemes.constrained.schwarz import _apply as _schwarz_apply
 
-EPS_REL = 1e-6
-ABAR = 1.9             # MPRGP expansion step, x 1/||A~|| (see _mprgp)
-NPOW_WARM = 1          # power steps of a solve that continues the previous solve's power vector (see mprgp)
-NPOW_COLD = 5          # ... that has the previous norm estimate but starts the vector afresh
-PROPORTION_MAX = 1.0   # MPRGP proportions also when the bound rows' max |g^P| exceeds this x the free rows' (0: off)
 
 
 class Operator:
@@ -100,7 +95,7 @@ class Operator:
     project : bool   remove the mean (fully periodic scenes)
     """
 
-    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=EPS_REL):
+    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=1e-6):
         self.nmove = nf
         nf = nf if nc is None else nc
         self.nf, self.kid, self.h, self.support, self.dim = nf, kernel.kid, h, kernel.support, dim
@@ -266,7 +261,7 @@ def _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
 
 @njit(cache=True)
 def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
-           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow, prop_max):
+           s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow, prop_max, abar0):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
     Works on y = D^{1/2} x, A~ = S A S, b~ = S s, S = D^{-1/2}.  Stops when the projected
@@ -314,7 +309,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         pw[j] = p[j] / nrm
     # the expansion step: ABAR / ||A~||, within Dostal's (0, 2/||A~||] while the estimate is within
     # 5 % of the norm; an expansion that raises the cost (a low estimate) is undone and abar halved
-    abar = ABAR / lmax
+    abar = abar0 / lmax
     nhalf = 0
     nmv = npow
     zero = True
@@ -425,25 +420,30 @@ def power_start(n):
     return 1.0 + 0.5 * np.sin(1.0 + 7.3 * np.arange(n))
 
 
-def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None, power=None):
+def mprgp(op, s, x, tol, maxit, gamma=1.0, cache=None, lo=None, power=None, settings=None):
     """Unilateral solve, fast path, in place on ``x`` (warm start); (matvecs, max |g^P|).
 
     ``cache``: a dict kept by the caller across solves; it carries the norm estimate of
     the Jacobi-scaled operator (which does not depend on dt) from one solve to the next, and
     counts in "undone" the expansion steps the guard undid.
     ``power`` (nf,): the power-iteration vector kept by the caller across solves (in and out;
-    with a norm in ``cache`` a solve continues it for NPOW_WARM steps); None: a fresh one.
+    with a norm in ``cache`` a solve continues it for ``settings.npow_warm`` steps); None: a fresh one.
+    ``settings``: SolverParams (abar, npow_warm, npow_cold, proportion_max); None: the defaults.
     """
+    if settings is None:
+        from consph.schemes.constrained.params import SolverParams
+        settings = SolverParams()
     if op.project:
         raise ValueError("unilateral solves are for free-surface (non-periodic) scenes")
     hint = 0.0 if cache is None else cache.get("lmax", 0.0)
     fresh = power is None or power.shape != (op.nf,)
     if fresh:
         power = power_start(op.nf)
-    npow = 30 if hint <= 0.0 else (NPOW_COLD if fresh else NPOW_WARM)
+    npow = 30 if hint <= 0.0 else (settings.npow_cold if fresh else settings.npow_warm)
     lo = np.zeros(op.nf) if lo is None else np.asarray(lo, np.float64)
     nmv, res, lmax, nhalf = _mprgp(*op.args()[:-1], np.asarray(s, np.float64), x, op.diag, float(tol), int(maxit),
-                                   float(gamma), float(hint), lo, power, npow, PROPORTION_MAX)
+                                   float(gamma), float(hint), lo, power, npow, float(settings.proportion_max),
+                                   float(settings.abar))
     if cache is not None:
         cache["lmax"] = 0.99 * lmax        # decays: a shrinking norm is followed too
         cache["undone"] = cache.get("undone", 0) + nhalf    # expansions the guard undid (a low norm estimate)

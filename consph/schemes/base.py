@@ -1,0 +1,108 @@
+"""The written interface of a time-integration scheme (SPlisHSPlasH's ``TimeStep`` with its
+``saveState`` / ``loadState``): what the driver, checkpoints, sweeps and stability maps use.
+
+A scheme owns the state of one :class:`~consph.sph.scene.Scene` and exposes
+
+- the arrays ``x, v, rho, p`` (N, ...) with ``m, kind`` and the fluid count ``nf`` (rows
+  0 .. nf-1 are fluid), the time ``t`` (s), ``n_steps``, the ``scene``, ``params`` and the
+  ``neighbours`` (a :class:`~consph.sph.neighbours.VerletList`);
+- :meth:`step`, :meth:`dt_limits`, :meth:`stable_dt`, :meth:`pressure`;
+- :meth:`resolved` (parameters resolved for the scene, into metrics.json) and
+  :meth:`summary` (statistics of the run);
+- :meth:`record`: the last step's per-step record (a row of steps.csv) or None, with the
+  columns :attr:`RECORD_COLUMNS`;
+- :meth:`state` / :meth:`restore` for checkpoints: everything a step reads, named by
+  :attr:`STATE` (dotted names reach into components such as the constraint solver), so that
+  a restart continues bit for bit.  :attr:`SCRATCH` names the array attributes a step
+  overwrites before it reads them (or constants of the scene); tests/test_restart.py flags an
+  array attribute that is in neither list.
+
+A new scheme is one module with a subclass and one line in :data:`consph.schemes.SCHEMES`.
+"""
+import abc
+
+import numpy as np
+
+from consph.schemes import timestep
+
+
+class Scheme(abc.ABC):
+    """Base class of the integrators; see the module docstring for the contract."""
+
+    name = ""
+    STATE = ()             # attributes a step reads: checkpointed and restored exactly
+    SCRATCH = ()           # array attributes that are not state (overwritten before read, or scene constants)
+    RECORD_COLUMNS = ()    # columns of record()
+
+    @classmethod
+    @abc.abstractmethod
+    def from_case(cls, scene, case_params):
+        """The scheme for ``scene`` from case parameters (consph.cases.base.CaseParams)."""
+
+    @abc.abstractmethod
+    def step(self, dt):
+        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over the fluid (raises RunFailed on a blow-up)."""
+
+    @abc.abstractmethod
+    def dt_limits(self):
+        """The stability limits (name -> s) at the current state."""
+
+    def stable_dt(self):
+        """Forced dt if given, else the smallest limit (s)."""
+        return timestep.forced_or_stable(self.params.dt, self.dt_limits())
+
+    @abc.abstractmethod
+    def pressure(self):
+        """Pressure (Pa) of every particle at the current state, (N,)."""
+
+    @abc.abstractmethod
+    def resolved(self):
+        """Parameters resolved for this scene (dict), for metrics.json."""
+
+    def summary(self):
+        """Statistics of the run so far (dict), merged into metrics.json."""
+        return {}
+
+    def record(self):
+        """The last step's record (column -> value, :attr:`RECORD_COLUMNS`), or None."""
+        return None
+
+    # ------------------------------------------------------------------ checkpoints
+    def _owner(self, name):
+        obj, *path = name.split(".")
+        owner = self
+        for part in [obj] + path[:-1] if path else []:
+            owner = getattr(owner, part)
+        return owner, (path[-1] if path else obj)
+
+    def state(self):
+        """name -> value of everything a step reads (:attr:`STATE`), and the neighbour lists' build history."""
+        out = {}
+        for name in self.STATE:
+            owner, attr = self._owner(name)
+            out[name] = getattr(owner, attr)
+        x0, builds = self.neighbours.state()
+        out["neighbours.x0"] = x0
+        out["neighbours.builds"] = builds
+        return out
+
+    def restore(self, state):
+        """Put a :meth:`state` back, in place (arrays are copied into the existing ones)."""
+        for name in self.STATE:
+            owner, attr = self._owner(name)
+            cur, saved = getattr(owner, attr), state[name]
+            if isinstance(cur, np.ndarray):
+                saved = np.asarray(saved)
+                if cur.shape != saved.shape or cur.dtype != saved.dtype:
+                    raise ValueError(f"{name}: saved {saved.dtype}{saved.shape} does not fit {cur.dtype}{cur.shape}")
+                cur[...] = saved
+            elif isinstance(cur, dict):
+                cur.clear()
+                cur.update(saved)
+            else:
+                setattr(owner, attr, type(cur)(saved) if isinstance(cur, (int, float)) else saved)
+        self.neighbours.restore(state["neighbours.x0"], state["neighbours.builds"], self.x)
+
+    def state_owners(self):
+        """(prefix, object) of every object whose array attributes are state or scratch of this scheme."""
+        return [("", self)]
