@@ -27,9 +27,9 @@ How it is installed:
   projects before PEP 517): the same setuptools configuration (packages, package
   data, console script) into the same place.
 
-The run compiles numba's kernels from cold (the cache lives in __pycache__ next to
-the installed sources).  Set ``CONSPH_INSTALL_TEST_NOJIT=1`` to run the case with
-``NUMBA_DISABLE_JIT=1`` instead (seconds rather than a minute or more).
+The first run compiles numba's kernels from cold (the cache lives in __pycache__ next
+to the installed sources); a second process then loads every specialisation from that
+cache without compiling and ends in the same state.
 """
 import glob
 import importlib.util
@@ -40,6 +40,8 @@ import site
 import subprocess
 import sys
 import sysconfig
+
+import numpy as np
 
 import pytest
 
@@ -152,18 +154,22 @@ def test_non_editable_install_runs_dam_break(tmp_path):
     script = os.path.join(scripts, "consph")
     assert os.path.isfile(script), f"no console script {script}"
     out = tmp_path / "out"
-    run_env = dict(env)
-    nojit = os.environ.get("CONSPH_INSTALL_TEST_NOJIT", "") not in ("", "0")
-    if nojit:
-        run_env["NUMBA_DISABLE_JIT"] = "1"
-    p = _run([script, *RUN, "--out", str(out)], work, run_env, "consph run dam-break")
+    p = _run([script, *RUN, "--out", str(out)], work, env, "consph run dam-break")
     metrics = out / "metrics.json"
     assert metrics.is_file(), f"no {metrics}; stdout:\n{p.stdout}\nstderr:\n{p.stderr}"
     m = json.loads(metrics.read_text())
     assert m["status"] == "ok", m
-    assert m["n_steps"] > 0
-    if not nojit:
-        # numba cached the kernels next to the installed sources: the run's code was the installed copy
-        assert glob.glob(os.path.join(installed, "**", "__pycache__", "*.nbi"), recursive=True), \
-            f"no numba cache index under {installed}"
+    assert m["n_steps"] > 0 and m["compile"]["n_compilations"] > 0
+    # numba cached the kernels next to the installed sources: the run's code was the installed copy
+    assert glob.glob(os.path.join(installed, "**", "__pycache__", "*.nbi"), recursive=True), \
+        f"no numba cache index under {installed}"
     assert not os.listdir(work), f"the run wrote into its working directory: {os.listdir(work)}"
+    # a second process finds every specialisation in numba's disk cache: it runs without compiling,
+    # and ends in the same state, bit for bit
+    out2 = tmp_path / "out2"
+    _run([script, *RUN, "--out", str(out2)], work, env, "consph run dam-break (second process)")
+    m2 = json.loads((out2 / "metrics.json").read_text())
+    assert m2["status"] == "ok" and m2["compile"]["n_compilations"] == 0, m2["compile"]
+    with np.load(out / "final.npz") as a, np.load(out2 / "final.npz") as b:
+        for k in a.files:
+            assert a[k].tobytes() == b[k].tobytes(), k

@@ -18,13 +18,10 @@ spline with h = 1.3 dx (and 0.09 on the row-alternating mode).  A neighbourhood 
 thin for a linear fit (moment matrix pivot below 1e-8 of its scale, e.g. a lone
 splash particle) falls back to the Shepard average.
 
-The samples (:func:`pressure_samples`) include the walls that carry pressure.  Next to
+The samples (:func:`pressure_samples`) include the walls that carry pressure: next to
 a wall the null component is shared between the first wall layer and the first fluid
-rows: measured on the constrained hydrostatic tank (N = 20, hydrostatic start, alpha =
-0.1, t = 3 s), row means of the raw pressure -5.6 % (floor fluid row) against +13.6 %
-(first wall layer) of rho0 g H; the fit over fluid samples only read -6.0 % on the floor
-row and -2.2 / -6.8 % on the columns next to the side walls, with the active wall rows
-+1.3 % and +0.6 / +0.6 % (interior rows within 0.8 %).
+rows, so a fit over fluid samples alone keeps it (docs/decisions.md, 'Wall rows in the
+pressure filter').
 
 It is a diagnostic of the output: the multipliers that move the fluid are untouched.
 

@@ -17,7 +17,7 @@ class CaseParams:
     c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)
     alpha: Monaghan artificial viscosity
     delta: delta-SPH coefficient   diffusion: its form (molteni, antuono)
-    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3, see consph.schemes.constrained.integrator)
+    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3: docs/decisions.md, 'Tolerance default')
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it

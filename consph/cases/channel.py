@@ -30,10 +30,9 @@ class ChannelParams(CaseParams):
     """F: body force (m/s^2, Poiseuille); V0: plate velocity (m/s, Couette).
 
     The default viscous form (all cases) is Morris et al.'s: on the square lattice of these flows
-    the seed's 2(d+2) form (``--set viscosity=monaghan``) has an effective viscosity
-    0.863 nu with the cubic spline at h = 1.3 dx (its fourth-moment lattice sum; the
-    Morris form's second-moment sum is 1.0105), which no resolution removes at fixed
-    h / dx: L2 errors of 15 % (Poiseuille, t = 1 s) against 0.3 %.
+    the seed's 2(d+2) form (``--set viscosity=monaghan``) has an effective viscosity of
+    0.863 nu (cubic spline, h = 1.3 dx), which no resolution removes at fixed h / dx
+    (docs/decisions.md, 'Viscosity form (morris)').
     """
     F: float = 2e-4
     V0: float = 2.5e-5

@@ -26,11 +26,9 @@ b over fluid, w over wall particles (their lattice fills the support behind the 
 so the denominator is the open kernel volume, 1/2 on a plane face, about 1/4 in the
 floor corner).  Covered by fluid, it equals the Shepard (1968) interpolation
 sum_b p_b V_b W / sum_b V_b W; its wetted fraction sum_b V_b W / (1 - sum_w dx^2 W) is
-written beside it (``wet_<y>``: Shepard value = p / wet).  The Shepard value itself
-was the probe up to this change: at first contact and in spray it gives one wet
-particle at the edge of the support the weight of a fully wetted sensor, and read the
-single-particle water-hammer spikes of the impact (rho0 c0 u ~ 10-20 rho g H at
-c0 = 10 sqrt(g H)) at full strength.  The probe is defined also below the first
+written beside it (``wet_<y>``: Shepard value = p / wet).  The Shepard value alone would
+give one wet particle at the edge of the support the weight of a fully wetted sensor
+(docs/decisions.md, 'Dam-break pressure probe').  The probe is defined also below the first
 particle centre (0.01H at H/dx = 40 is 0.4 dx above the floor) and reads 0 when dry.
 
 References
@@ -66,24 +64,14 @@ class DamBreakParams(CaseParams):
 
     Defaults: Monaghan artificial viscosity alpha = 0.02 (within the 0.01-0.05 usually used
     for this flow) for both schemes (the constrained one with c = c0_factor u_ref, the same
-    numerical viscosity; before commit 6637ad5 it ignored the term: the front changed from
-    7.8 to 7.5 % RMS against Koshizuka & Oka at N = 40, validation/README.md); for WCSPH
-    only, delta-SPH delta = 0.1 (Antuono et al. 2010's value) in
-    Antuono et al. (2010)'s form (diffusion = "antuono", the delta-SPH of Marrone et al.
-    2011), c0 = 10 sqrt(g h_col).  Antuono's form is the consistent one: it vanishes on
-    the hydrostatic density field, where Molteni & Colagrossi (2009)'s does not at the
-    free surface (tests/test_wcsph.py); on the hydrostatic case (N = 20, delta = 0.1, T = 10)
-    the row-averaged pressure error is 1.0 % with it and 8.9 % with Molteni's.  The impact
-    measures do not separate the forms: the 0.2H probe, molteni -> antuono, peak P (rho g H)
-    3.27 -> 2.55 (N = 40), 2.00 -> 1.33 (N = 40, cfl = 0.2), 1.71 -> 3.41 (N = 80); RMS vs
-    Buchner (2002) over 2 <= T <= 7: 0.62 -> 0.29, 0.39 -> 0.28, 0.29 -> 0.47 - the first
-    impact is a spray of single particles hitting the wall, and these figures move by up
-    to a factor 2 when the samples are shifted by 0.01 in T.  (Those antuono figures came from
-    a working tree before commit 7c20c1e; the committed code from 7c20c1e on gives, at N = 40,
-    peak P 4.21 and RMS 0.40, bit for bit the same at 7c20c1e and 854a56f, and at N = 80 1.10
-    and 0.25; validation/README.md.)  rho_err_bound = 0.3 is a
-    blow-up detector: the impact on the downstream wall compresses WCSPH by about 10 %
-    at c0_factor = 10.
+    numerical viscosity; docs/decisions.md, 'Dam breaks: artificial viscosity alpha = 0.02');
+    for WCSPH only, delta-SPH delta = 0.1 (Antuono et al. 2010's value) in Antuono et al.
+    (2010)'s form (diffusion = "antuono", the delta-SPH of Marrone et al. 2011), c0 = 10
+    sqrt(g h_col).  Antuono's form is the consistent one: it vanishes on the hydrostatic
+    density field, where Molteni & Colagrossi (2009)'s does not at the free surface
+    (tests/test_wcsph.py; docs/decisions.md, "Dam breaks: Antuono's delta-SPH form").
+    rho_err_bound = 0.3 is a blow-up detector: the impact on the downstream wall compresses
+    WCSPH by about 10 % at c0_factor = 10.
     """
     alpha: float = 0.02
     delta: float = 0.1

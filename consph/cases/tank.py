@@ -42,36 +42,12 @@ density of the most interior fluid particle of the initial lattice
 (consph.schemes.constrained.constraints.reference_density; 999.947 kg/m^3 at N = 20, cubic spline, h = 1.3 dx;
 ``rho0_constraint`` in metrics.json params); its pressure is lam rho0_c / m.  The
 reference rho0 g (H - y) uses the nominal rho0 = 1000 kg/m^3, the mass per particle.
-Resolution 20 by default: to T = 50 one thread took 30-54 s (WCSPH) and 67-90 s
-(constrained, commit 17a8e4c) at N = 20, 463 s (WCSPH) at N = 40, under contention.
-
-Status (T = 50, N = 20, ramp, one thread; ``consph run hydrostatic --scheme S``):
-
-==========================================  =======  ===========
-measure (relative to rho0 g H)              WCSPH    constrained
-==========================================  =======  ===========
-raw pressure, row-averaged max              0.74 %   6.3 %
-filtered (p_f), RMS                         0.52 %   0.79 %
-filtered, row-averaged max                  0.64 %   1.9 %
-filtered, per particle max                  1.9 %    13 %
-E_kin / E_pot                               1.7e-7   3.4e-7
-surface drop / dx                           0.12     0.42
-wall time (s, beside one other job)         27       36
-==========================================  =======  ===========
-
-The constrained row-averaged maxima are the floor row (raw: the first fluid row -6.9 %,
-the first wall layer +15 %, the null component they share; filtered 1.8 %; every other
-row within 0.3 %); no wall penetration.  The constrained scheme applies the declared
-artificial viscosity with c = c0_factor u_ref (consph.schemes.constrained.integrator.ConstrainedParams.av_speed),
-the same numerical viscosity as WCSPH.  Without it (before commit "constrained: apply the
-declared artificial viscosity") the still column never came to rest: from rest at
-hydrostatic pressure, E_kin / E_pot grew at ~20 /s, about sqrt(g / dx), to a plateau of
-2 - 5e-4 whatever the time step (cfl 0.25, 0.1, 0.05 alike), the tolerance, the
-compliance (1e-3) or the surface gap term, so not a time-integration instability but the
-lattice rearranging under gravity with nothing to dissipate the energy released (WCSPH
-with alpha = 0.02 does the same, TankParams); physical viscosity nu = 0.022 m^2/s (= the
-artificial one) gave 3e-7 too.  The 1 % goal is met by WCSPH and by the constrained
-filtered RMS, not by its row maxima.
+Resolution 20 by default (the run time: docs/decisions.md, 'Tanks: resolution 20 and status',
+which also gives the measured status of both schemes).  The constrained scheme applies the
+declared artificial viscosity with c = c0_factor u_ref
+(consph.schemes.constrained.integrator.ConstrainedParams.av_speed), the same numerical
+viscosity as WCSPH; without it the still column never comes to rest (docs/decisions.md,
+'Artificial viscosity in the constrained scheme').
 
 References
 ----------
@@ -103,19 +79,15 @@ DEPTH, TANK_L, TANK_H = 0.9, 2.0, 1.0
 class TankParams(CaseParams):
     """Tank parameters.  output_dT: spacing of the rows of timeseries.csv in T.
     ramp_T: gravity ramped in over T = t sqrt(g/H) in [0, ramp_T] (Gravity.ramp; the fluid starts
-    at rest at p = 0); 0: the column starts in hydrostatic equilibrium under full g.  Default 5,
-    measured at N = 20 to T = 50: WCSPH row-averaged pressure error 0.74 % and E_kin/E_pot 1.7e-7
-    with the ramp, 2.6 % and 3.9e-8 from the hydrostatic start; constrained (before it
-    applied alpha) 6.6 % / 2.4e-4 against 3.6 % / 2.6e-4.
+    at rest at p = 0); 0: the column starts in hydrostatic equilibrium under full g.  Default 5:
+    the smaller WCSPH pressure error (docs/decisions.md, 'Tanks: gravity ramp (ramp_T = 5)').
 
-    WCSPH defaults, measured at N = 20 to T = 50 (c0 = 10 sqrt(g H)):
+    WCSPH defaults (c0 = 10 sqrt(g H)):
     delta = 0 (no delta-SPH): the Molteni & Colagrossi (2009) term (consph.sph.pairs) drives
-    the density towards uniform, removing the hydrostatic density gradient near the floor:
-    with delta = 0.1 the bottom rows' pressure fell 6 % low by T = 5 and 15 % by T = 28,
-    when particles reached the floor (Antuono et al. 2012 add a hydrostatic correction,
-    not implemented here).  alpha = 0.1: with the dam breaks' 0.02 (and delta = 0) the
-    column's kinetic energy grew from 2e-5 (T = 12) to 3e-3 of its potential energy
-    (T = 30); with 0.1 it falls to 4e-8 by T = 50.
+    the density towards uniform, removing the hydrostatic density gradient near the floor
+    (Antuono et al. 2012 add a hydrostatic correction, not implemented here;
+    docs/decisions.md, 'Tanks: no delta-SPH').  alpha = 0.1: with the dam breaks' 0.02 the
+    column never comes to rest (docs/decisions.md, 'Tanks: artificial viscosity alpha = 0.1').
     """
     alpha: float = 0.1
     delta: float = 0.0

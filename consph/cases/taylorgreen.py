@@ -36,42 +36,9 @@ shifting (``--set shifting=true``, consph.sph.shifting) is applied by both integ
 constrained one before its projections); here its speed scale defaults to "global",
 D = A h U dt (``shifting_scale``, ``shifting_A``).
 
-Status (measured with ``consph run taylor-green --resolution 50`` to t = 2, Re = 100,
-NUMBA_NUM_THREADS=1, on a shared 2-core machine: wall times under contention).  The
-issue's goals (constrained: decay-rate error <= 0.3 %, L1_v_rel <= 1.5 %, < 10 s;
-WCSPH: decay-rate error <= 5 %) are met for WCSPH with global shifting only:
-
-=======================================  ===========  ========  ========  ======
-scheme, shifting                         decay err    L1_v_rel  nn_p1/dx  wall s
-=======================================  ===========  ========  ========  ======
-WCSPH, none                              187 %        94 %      0.47      20
-WCSPH, local A = 2 (Lind et al. 2012)    62 %         62 %      0.69      30
-WCSPH, global A = 2                      20 %         28 %      0.78      19
-WCSPH, global A = 6                      2.8 %        5.0 %     0.80      18
-constrained, none                        35 %         43 %      6e-5      28
-constrained, local A = 2                 16 %         22 %      0.26      43
-constrained, global A = 2                8.0 %        12 %      0.67      60
-constrained, global A = 4                4.8 %        7.6 %     0.75      63
-constrained, global A = 6                3.1 %        5.2 %     0.76      110
-=======================================  ===========  ========  ========  ======
-
-With global shifting the amplitude loss (amp_fit / amp_exact - 1: -0.8 % at t = 0.2,
--4 % at t = 0.6, then flat, -4.8 % at t = 2 for the constrained scheme) happens while
-the lattice, compressed along the outflow axes of the stagnation points, breaks up
-(t ~ 0.2 - 0.6); afterwards the mode decays at the viscous rate.  The local law vanishes
-at the stagnation points, where the lattice is most distorted.  Per step the global law
-diffuses by D = A h U dt = (A cfl) h^2 in the constrained scheme (dt = cfl h / U), 1.5 h^2
-at A = 6, yet the best of the A tried here (in a disordered periodic box with the cubic
-spline at h = 1.3 dx, 1.2 h^2 per step left the particles less ordered after five steps
-than 0.4 h^2 did: a shift that large can overshoot).
-
-Re = 1000 (N = 50, t = 5, same conditions): WCSPH with global shifting A = 6, decay-rate
-error 48 %, L1_v_rel 19 % (128 s, heavy contention).  The constrained scheme at tol = 1e-4
-failed (dt collapse) at t = 0.48 with shifting, 0.58 without, 0.37 with shifting and cfl =
-0.1: from t ~ 0.3 the speed grew (N = 30: v_max 1.5 at t = 0.3, 3.3 at 0.35, 14 at 0.45)
-with the multipliers and forces.  At this case's default tol = 1e-2 it reaches t = 5 (N =
-30, commit 854a56f): decay-rate error 241 % with shifting, 379 % without; WCSPH with
-shifting 159 % (validation/README.md): at N = 30 every run loses the Re = 1000 vortex.
+The measured status of the case (the issue's goals, Re = 100 and Re = 1000) and the figures
+behind its defaults: docs/decisions.md ("Cases", "Shifting: the global speed law and A = 6")
+and validation/README.md ("Taylor-Green vortex").
 
 References
 ----------
@@ -101,28 +68,22 @@ U, L, RHO0 = 1.0, 1.0, 1.0
 class TaylorGreenParams(CaseParams):
     """Re: Reynolds number U L / nu (nu follows: nu = U L / Re; do not set nu).
 
-    kernel = wendland_c2, h_factor = 2.0 (not the cubic spline at 1.3): measured at N = 40
-    (single thread), the cubic spline lost the vortex in both schemes (WCSPH with shifting:
-    decay-rate error 300 % at t = 1; constrained: stopped by the density bound at t = 0.22,
-    the lattice pairing up), Wendland C2 at h = 2 dx gave 19 % (WCSPH, shifting, t = 1) and
-    24 % (constrained, t = 0.5).  Wendland kernels are free of the B-splines' pairing
-    instability (Dehnen & Aly 2012); without shifting the constrained scheme still collapses
-    particles onto each other here (nearest neighbours 6e-5 dx at N = 50, t = 2).
+    kernel = wendland_c2, h_factor = 2.0 (not the cubic spline at 1.3): the cubic spline's
+    pairing instability lost the vortex in both schemes, Wendland kernels are free of it
+    (Dehnen & Aly 2012; docs/decisions.md, 'Taylor-Green: kernel and smoothing length').
 
     output_dt: spacing (s) of the rows of timeseries.csv.
     p_background: added to the initial pressure (rho0 U^2; see the module docstring).
     shifting_A, shifting_scale: the coefficient A and the speed of the shifting distance
     (consph.sph.shifting): "global" (default here), D = A h U dt, or "local" (Lind et al. 2012),
     D = A h |v_a| dt, which vanishes at the stagnation points.  A = 6 (default here), the top
-    of Lind et al.'s range, gave the smallest errors at N = 50 (module docstring table).
-    tol: the constrained scheme's density tolerance, 1e-2 here (1e-3 elsewhere).  Measured at
-    N = 50, Re = 100, t = 2 (global shifting A = 6, one thread, a loaded machine): tol 1e-4
-    decay-rate error 3.1 %, L1 5.2 %, 74 s; 1e-3 3.1 %, 5.0 %, 30 s; 1e-2 0.9 %, 3.6 %, 15 s;
-    3e-2 1.7 %, 4.9 %, 6.7 s; 1e-1 stopped by the density bound (0.1) at t = 0.13.  The error is
-    not monotone in tol at this resolution; 1e-2 holds the density within 1 % at a fifth of
-    the cost of 1e-4.
-    shifting: on by default here (without it both schemes lose the vortex: decay-rate errors of
-    187 % for WCSPH and 35 % for the constrained scheme at N = 50, t = 2); ``--set shifting=0``.
+    of Lind et al.'s range, gave the smallest errors (docs/decisions.md, 'Shifting: the global
+    speed law and A = 6').
+    tol: the constrained scheme's density tolerance, 1e-2 here (1e-3 elsewhere): it holds the
+    density within 1 % at a fifth of the cost of 1e-4 (docs/decisions.md, 'Taylor-Green:
+    tolerance 1e-2').
+    shifting: on by default here, since without it both schemes lose the vortex
+    (docs/decisions.md, 'Taylor-Green: shifting on'); ``--set shifting=0``.
     """
     kernel: str = "wendland_c2"
     h_factor: float = 2.0

@@ -41,9 +41,8 @@ def next_dt(stable, remaining):
     """The next step (s) towards an output time ``remaining`` s away, given the stable dt.
 
     The stable dt, except that the last two steps before the output time share what is
-    left evenly, so that no landing step is tiny: a 3.7e-6 s landing step after 2.5e-3 s
-    steps raised the constrained tank's row-averaged pressure error from 10 % to 53 %
-    (the velocity projection divides by dt).
+    left evenly, so that no landing step is tiny: the velocity projection divides by dt
+    (docs/decisions.md, 'Output landing steps (next_dt)').
     """
     if remaining <= stable:
         return remaining

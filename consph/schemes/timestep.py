@@ -6,15 +6,10 @@
 - force:    dt <= 0.25 sqrt(h / |f|max)     (Monaghan 1992, Sec. 10; Morris et al. 1997, Eq. 30)
 - flow:     dt <= C_cfl h / |v|max          (incompressible schemes: no sound speed)
 
-Why not Morris et al.'s (1997, Eq. 32) dt <= 0.125 h^2 / nu: the seed's
-predictor-corrector reuses f^n from the previous predicted state, and for
-dv/dt = lambda v its amplification matrix [[1 + z/2, (1 + z)/2], [z, z]] (z = lambda dt)
-is stable only for -1 <= z <= 0, half Heun's interval.  With the Monaghan-Cleary
-viscosity (2(d+2) factor), which damps compressive modes about three times faster
-than shear, a random perturbation in a periodic box grows at 0.075 h^2/nu and decays
-at 0.0625 h^2/nu (cubic spline, h = 1.3 dx), and the threshold moves with kernel and
-h (Wendland C2 at h = 1.3 dx is unstable at 0.0625).  So the limit uses the operator's
-own largest eigenvalue, with C_v = 0.8 < 1.
+Why not Morris et al.'s (1997, Eq. 32) dt <= 0.125 h^2 / nu: the seed's predictor-corrector
+reuses f^n from the previous predicted state and is stable only for -1 <= lambda dt <= 0, half
+Heun's interval, so the limit uses the operator's own largest eigenvalue, with C_v = 0.8 < 1
+(docs/decisions.md, 'Viscous time-step limit').
 """
 import math
 

@@ -30,20 +30,28 @@ def extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, eos, vg, 
     eos : (3,) or None      (rho0, c0, gamma) of the Tait EOS for the wall density (Eq. 28); None
                             leaves rho alone
     pressure : bool         extrapolate the wall pressure p (Eq. 27); False leaves p alone
+
+    One compiled specialisation serves every call (a parallel loop costs about 4 s to compile):
+    an absent body force or EOS reaches the loop as a placeholder array and a flag.
     """
+    dim = x.shape[1]
     _extrapolate(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, rho,
-                 p, body, eos, vg, pressure)
+                 p, np.zeros(dim) if body is None else body, _NO_EOS if eos is None else eos, vg, pressure,
+                 eos is not None)
 
 
 def wall_pressure(nf, space, offsets, indices, x, v, rho, p, body):
     """Wall rows nf .. N-1 of ``p`` (Pa) from the fluid (Adami et al. 2012, Eq. 27, with the body force),
     nothing else changed (the constrained scheme's pressure of walls without multipliers)."""
-    _extrapolate(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, rho,
-                 p, body, None, np.empty_like(v), True)
+    extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, None, np.empty_like(v), pressure=True)
+
+
+_NO_EOS = np.ones(3)     # the placeholder of an absent EOS (the flag ``density`` is then False)
 
 
 @njit(cache=True, parallel=True)
-def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg, pressure):
+def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg, pressure,
+                 density):
     n, dim = v.shape
     c = norm(kid, dim, h)
     rmax = support * h
@@ -65,9 +73,8 @@ def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, 
             sw += W
             if pressure:
                 gr = 0.0
-                if body is not None:
-                    for d in range(dim):
-                        gr += body[d] * rwf[d]             # g . r_wf, r_wf = r_w - r_f
+                for d in range(dim):
+                    gr += body[d] * rwf[d]                 # g . r_wf, r_wf = r_w - r_f
                 sp += (p[b] + rho[b] * gr) * W             # Adami et al. 2012, Eq. 27
             for d in range(dim):
                 vg[w, d] += v[b, d] * W
@@ -81,5 +88,5 @@ def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, 
                 vg[w, d] = v[w, d]
             if pressure:
                 p[w] = 0.0
-        if eos is not None:
+        if density:
             rho[w] = tait_density(p[w], eos[0], eos[1], eos[2])  # Adami et al. 2012, Eq. 28

@@ -198,9 +198,9 @@ def viscous_eigenvalue(scene, neighbours, x, rho, m, nf, terms, artificial=False
     """
     from consph.sph.boundaries import extrapolate_walls
     from consph.sph.terms import viscous_only
-    visc = viscous_only(terms, artificial)
-    if visc.viscosity is None and visc.morris is None and visc.artvisc is None:
+    if terms.viscosity is None and terms.morris is None and (terms.artvisc is None or not artificial):
         return 0.0
+    visc = viscous_only(terms, artificial)
     nl, space, dim = neighbours.nl, scene.pair_space(), scene.dim
     rng = np.random.default_rng(12345)
     n = m.size

@@ -16,7 +16,7 @@ with the diffusion coefficient (``scale``)
   magnitude is set by the Mach number of the reference speed, not by the local speed.
   The local law vanishes at stagnation
   points, where a straining flow distorts the lattice most (Taylor-Green vortex:
-  consph/cases/taylorgreen.py).
+  docs/decisions.md, 'Shifting: the global speed law and A = 6').
 
 The fluid fields are carried along to first order, phi_a += delta r_a . grad phi_a
 with grad phi_a = sum_b V_b (phi_b - phi_a) grad_a W_ab (Lind et al. 2012; Xu et al.

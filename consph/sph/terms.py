@@ -57,7 +57,7 @@ class Viscosity:
 
     form = "monaghan": the seed's 2 (d + 2) form (Monaghan 2005; Cleary 1998), which
     conserves angular momentum; "morris": Morris et al. (1997, Eq. 8), whose error on a
-    square lattice is far smaller (README, "What the tests settled").
+    square lattice is far smaller (docs/decisions.md, 'Viscosity form (morris)').
     """
     nu: float
     form: str = "monaghan"
@@ -192,8 +192,18 @@ def pack_rates(scene, ctx, **scheme_fields):
 
 
 def viscous_only(terms, artificial):
-    """The viscous fields of ``terms`` alone, the artificial viscosity with ``artificial`` (the viscous
-    operator of consph.sph.rates.viscous_eigenvalue)."""
-    none = dict.fromkeys(RatesTerms._fields)
-    return RatesTerms(**dict(none, viscosity=terms.viscosity, morris=terms.morris,
-                             artvisc=terms.artvisc if artificial else None, rho0=terms.rho0))
+    """``terms`` with every non-viscous field zeroed (the artificial viscosity too unless ``artificial``),
+    for the viscous operator of consph.sph.rates.viscous_eigenvalue.
+
+    The fields keep their None-ness, so the operator runs the scheme's own compiled specialisation of
+    RATES (one compilation fewer); a zeroed field adds only zeros of either sign to the accelerations
+    (pressure p = 0 is the caller's; lam = 0; body 0; alpha = 0), which leaves every magnitude unchanged.
+    """
+    zero = {}
+    for name in ("body", "constraint"):
+        arr = getattr(terms, name)
+        if arr is not None:
+            zero[name] = np.zeros_like(arr)
+    if terms.artvisc is not None and not artificial:
+        zero["artvisc"] = np.array([0.0, terms.artvisc[1]])
+    return terms._replace(**zero)

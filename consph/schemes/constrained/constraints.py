@@ -26,8 +26,8 @@ The constraint force on fluid particle a is -(1/m_a) (J^T lam)_a, whose pair for
 The solvers' products do not call :func:`jt_lam` and :func:`j_u` (which evaluate the
 kernel derivative in every product): :func:`pair_gradients` stores G_jk = grad_j W_jk / rho0
 for the pairs within the support once per operator, and :func:`minv_jt_pairs`,
-:func:`j_pairs` and :func:`diag_from_pairs` multiply and add only (the dam break's solve,
-N = 40: 39 s to 18 s).
+:func:`j_pairs` and :func:`diag_from_pairs` multiply and add only (the dam break's solve
+2.2 times faster: docs/decisions.md, 'Pair gradients').
 
 All loops gather (each thread writes only its own rows), so 1 and 2 threads give
 identical bits.
@@ -296,7 +296,7 @@ def diag_from_pairs(nc, nmove, gptr, gidx, gvec, m, coef, out):
 def minv_jt_pairs(nmove, nc, gptr, gidx, gvec, m, lam, out):
     """out[i] = (1/m_i) (J^T lam)_i = (1/m_i) sum_k (lam_i m_k + lam_k m_i) G_ik, i < nmove
     (lam_k = 0 for k >= nc); the pair form of :func:`jt_lam`, divided by m_i.  dim 1 to 3
-    (scalar accumulators: 1.7x faster than a loop over d)."""
+    (scalar accumulators, faster than a loop over d: docs/decisions.md, 'Pair gradients')."""
     dim = gvec.shape[1]
     for i in prange(nmove):
         li = lam[i]

@@ -25,8 +25,9 @@ in equilibrium has sigma = 0 after the predictor and J v = 0 after the corrector
 both increments vanish and its pressure is not applied twice.  After (b) f^n is
 updated to carry lam^{n+1}.
 
-The projections (a) and (b), their measured design choices, the free surface and the
-periodic mean mode are documented in :mod:`consph.schemes.constrained.solver`.
+The projections (a) and (b), the free surface and the periodic mean mode are documented in
+:mod:`consph.schemes.constrained.solver`; the measurements behind their design choices in
+docs/decisions.md ("The constrained formulation", "Constraint solver").
 
 Pressure.  Comparing the constraint force -(lam_a m_b / m_a + lam_b)/rho0 grad_a W_ab
 (consph.sph.pairs.constraint_force) with the SPH pressure force

@@ -11,7 +11,7 @@ Cost and reuse.  Assembling A (the sparse J and the product J M^-1 J^T) and the
 setup of the hierarchy cost tens of matrix-free products; a preconditioner needs only
 to be symmetric positive definite and close to A, not equal to it, so one hierarchy
 is kept across steps (:class:`AMGCache`) and rebuilt when the number of rows changes
-or when a solve needed more than ``REBUILD_ITERS`` iterations (the particles moved
+or when a solve needed more than ``amg_rebuild_iters`` iterations (the particles moved
 away from the configuration it was built on).
 
 Unilateral problems (min 1/2 x A x - s x, x >= lo): :func:`active_set_qp` guesses the
@@ -23,20 +23,11 @@ rows at their bound non-negative).  Otherwise it clips to the bounds and MPRGP
 (:func:`consph.schemes.constrained.solvers.mprgp`) finishes from there, so the answer always satisfies
 the same stopping test as MPRGP alone.
 
-Measured: it does not pay on this operator.  On a still column (after 3 steps, the
-free rows of the explicit A, CG from zero to 1e-8 relative) Jacobi needs 299 (20 x 20)
-and 586 (60 x 60) iterations, pyamg smoothed aggregation 273 and 387 (theta 0.5: 355,
-evolution strength: 422, theta 0.25 with Gauss-Seidel: 572) at several times the cost
-of an iteration, and smoothed aggregation or Ruge-Stuben on the SPH (Brookshaw)
-Laplacian of the same pairs 1377 - 2591.  The wide stencil (66 non-zeros a row)
-coarsens 3658 rows to 49 - 145 in one level, and A's near-null oscillatory modes (the
-checkerboard of J^T) are neither smoothed by the relaxation nor represented on the
-coarse level; the Laplacian lacks those modes altogether, so it preconditions them
-badly.  A geometric two-level method (piecewise-constant aggregates on 3 - 8 dx cells, exact
-coarse solve) does not know them either: measured on the disordered periodic box (N = 1e4)
-it left the iterations unchanged (164 - 166 against Jacobi's 158), and on a still column
-after 120 steps of a free-surface problem the equality solve on the active rows took 307
-against 235.  Local exact solves do: :mod:`consph.schemes.constrained.schwarz`.
+Measured not to pay on this operator, and kept for the comparison: its slow modes are the
+near-null oscillatory modes of J^T (the checkerboard), which the relaxation does not smooth
+and the coarse level does not represent; local exact solves do
+(:mod:`consph.schemes.constrained.schwarz`; docs/decisions.md, 'Preconditioners: Schwarz,
+Jacobi, AMG').
 
 References
 ----------

@@ -1,31 +1,24 @@
 """Overlapping block-Jacobi (additive Schwarz) preconditioning of the equality solves.
 
-Why not Jacobi, and why not multigrid.  On disordered particles the operator
-A = (dt^2/2) J M^-1 J^T + eps I of :mod:`consph.schemes.constrained.solvers` has a band of small
-eigenvalues that are not smooth: near-null vectors of J^T (multiplier patterns that
-exert almost no force, the checkerboard of a lattice spread out by disorder).
-Measured on the periodic box of ``benchmarks/bench_constrained.py`` (N = 1e4, after 40
-steps of a jittered Taylor-Green flow): Jacobi-PCG needs 158, 67 and 107 iterations for the
-two position and the velocity solve of a step; a two-level method with a piecewise-
-constant coarse space on 4 - 8 dx cells (exact coarse solve) needs 164 - 166, 66 - 73 and
-110 - 114 (:mod:`consph.schemes.constrained.precond` records the same failure of algebraic multigrid), while
-local exact solves do what the coarse space cannot: non-overlapping blocks of 3 x 3 to
-6 x 6 cells 42 - 53, 18 - 23, 48 - 58; the sum of two block sets shifted by half a block
-(additive Schwarz with overlap; Smith, Bjorstad & Gropp 1996, Sec. 1.3) on 6 dx blocks
-15, 9 and 18; an incomplete LU of the explicit A (drop 1e-3) 6, but at a setup cost of
-thousands of products.
+Why: on disordered particles the operator A = (dt^2/2) J M^-1 J^T + eps I of
+:mod:`consph.schemes.constrained.solvers` has a band of small eigenvalues that are not smooth
+(near-null vectors of J^T: multiplier patterns that exert almost no force, the checkerboard of
+a lattice spread out by disorder): they slow Jacobi-PCG down, a coarse space does not
+represent them, and local exact solves do (docs/decisions.md, 'Preconditioners: Schwarz,
+Jacobi, AMG').
 
 The preconditioner.  The constraint rows are binned on ``ngrids`` cell grids of
-``block`` particle spacings, the second shifted by half a block along every axis.  On
+``block`` particle spacings, the second shifted by half a block along every axis
+(``schwarz_grids``, ``schwarz_block``: docs/decisions.md, 'Schwarz block size and grids').  On
 every block B of every grid the dense principal submatrix A_BB is assembled from the
 pair gradients (A_jk = coef sum_i (1/m_i) grad_i sigma_j . grad_i sigma_k + eps delta_jk,
 accumulated particle by particle, so each i costs (rows of B it touches)^2) and
 Cholesky-factorised in double precision; M^-1 r = sum over grids and blocks of
-R_B^T A_BB^-1 R_B r, symmetric positive definite.  Jacobi is the special case of one grid of
-one-row blocks.  The factors are stored packed (lower triangles) in single precision: a
-preconditioner needs no more (measured: the application differs by 1e-7 relative, the
-iterations are unchanged), and at N = 1e5 an application then streams 14 MB instead of
-57 MB, which sets its speed out of cache.
+R_B^T A_BB^-1 R_B r, symmetric positive definite (additive Schwarz with overlap; Smith,
+Bjorstad & Gropp 1996, Sec. 1.3).  Jacobi is the special case of one grid of one-row
+blocks.  The factors are stored packed (lower triangles) in single precision: a
+preconditioner needs no more, and an application, memory-bound out of cache, streams less
+(docs/decisions.md, 'Single-precision factors').
 
 Every block is built and applied by one thread from its own rows (blocks of one grid are
 disjoint), in a fixed order, so the result is bit-identical for any number of threads.

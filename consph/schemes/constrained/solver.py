@@ -26,7 +26,7 @@ The solver owns its caches (MPRGP's norm estimate and power vector, the bounds, 
 increment, the step's Schwarz preconditioner, the AMG hierarchy) and takes the integrator's
 state as explicit arguments.  The QP solvers and the preconditioners are chosen by name
 (:data:`consph.schemes.constrained.params.QP_SOLVERS`, ``PRECONDITIONERS``).  Why each design
-choice and default: docs/decisions.md ("Constraint solver").
+choice and default: docs/decisions.md ("The constrained formulation", "Constraint solver").
 
 References
 ----------
@@ -39,7 +39,7 @@ References
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from consph.errors import RunFailed
 from consph.schemes.constrained.constraints import density, j_pairs, j_u, jacobian, minv_jt_pairs
@@ -50,11 +50,12 @@ from consph.schemes.constrained.schwarz import Schwarz
 from consph.schemes.constrained.solvers import Operator, cg, mprgp, osqp_solve, power_start
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _displace(nf, coef, mjt, x, dr, lo, length, periodic):
-    """r_i += dr_i with dr_i = -coef (M^-1 J^T dlam)_i = sum_j Omega_ij dlam_j; wrap periodic axes."""
+    """r_i += dr_i with dr_i = -coef (M^-1 J^T dlam)_i = sum_j Omega_ij dlam_j; wrap periodic axes.
+    Serial, like consph.schemes.integrate: memory-bound, and a parallel loop costs a second to compile."""
     dim = x.shape[1]
-    for i in prange(nf):
+    for i in range(nf):
         for d in range(dim):
             e = -coef * mjt[i, d]
             dr[i, d] += e
@@ -63,10 +64,10 @@ def _displace(nf, coef, mjt, x, dr, lo, length, periodic):
                 x[i, d] = lo[d] + (x[i, d] - lo[d]) % length[d]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _kick(nf, a, dr, out):
     """out += a dr on fluid rows."""
-    for i in prange(nf):
+    for i in range(nf):
         for d in range(out.shape[1]):
             out[i, d] += a * dr[i, d]
 
@@ -365,7 +366,8 @@ class ConstraintSolver:
             x, it = self._qp(op, rhs + 0.5 * gap - eps_c * x0, x0, sp.vel_fraction * prm.tol)
             x = np.maximum(x0 + x, self.lo) - x0      # the increment form rounds at the bound: lam >= 0 exactly
         else:
-            # cold start (warm-starting from the previous increment doubled the iterations: docs/decisions.md)
+            # cold start (warm-starting from the previous increment doubled the iterations: docs/decisions.md,
+            # 'Cold start of the equality velocity solve')
             x = np.zeros(nc)
             b = rhs - eps_c * lam[:nc] if eps_c > 0.0 else rhs
             it = self._cg(op, b, x, sp.vel_fraction * prm.tol)

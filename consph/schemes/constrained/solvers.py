@@ -9,21 +9,20 @@ applied matrix-free: u = M^-1 J^T lam (one gather sweep over particles), then J 
 (one gather sweep over constraints).  The kernel is evaluated once per operator:
 :func:`consph.schemes.constrained.constraints.pair_gradients` stores G_jk = grad_j W_jk / rho0 for the
 pairs within the support, and the products (:func:`consph.schemes.constrained.constraints.minv_jt_pairs`,
-:func:`consph.schemes.constrained.constraints.j_pairs`) only multiply and add (measured on the dam break,
-N = 40, 158 products per step: the solve time fell from 39 s to 17 s against kernel
-evaluations in every product).  J J^T is never formed, except for the OSQP reference
-solver of small unilateral problems and the optional multigrid (:mod:`consph.schemes.constrained.precond`).
+:func:`consph.schemes.constrained.constraints.j_pairs`) only multiply and add (docs/decisions.md,
+'Pair gradients').  J J^T is never formed, except for the OSQP reference solver of small
+unilateral problems and the optional multigrid (:mod:`consph.schemes.constrained.precond`).
 
 eps: a SPOOK-like compliance regularisation (Bodin et al. 2012 regularise their
-constraints the same way), eps = eps_rel * mean(diag A), eps_rel = EPS_REL = 1e-6 by
-default (the velocity solve of consph.schemes.constrained.integrator takes its ``compliance``).  It
-makes A positive definite when J^T has (near-)null vectors: in fully periodic
-scenes the constant vector (sum_j sigma_j cannot change to first order on a
-lattice) and the checkerboard modes (lam alternating between lattice neighbours;
+constraints the same way), eps = eps_rel * mean(diag A), eps_rel = 1e-6 by default (the
+position solves of consph.schemes.constrained.solver take ``position_compliance``, the velocity
+solve ``compliance`` + ``proximal``).  It makes A positive definite when J^T has (near-)null
+vectors: in fully periodic scenes the constant vector (sum_j sigma_j cannot change to first
+order on a lattice) and the checkerboard modes (lam alternating between lattice neighbours;
 J^T lam = 0 by symmetry of the kernel gradients).  For fully periodic scenes the
 mean is also projected out of rhs, iterates and preconditioned residuals.  The
 relative error eps lam / (A lam) ~ 1e-6 is removed by the Gauss-Newton outer
-iterations of consph.schemes.constrained.integrator, which recompute the true sigma.
+iterations of consph.schemes.constrained.solver, which recompute the true sigma.
 
 (a) equality constraints: preconditioned conjugate gradients (Hestenes & Stiefel 1952),
     Jacobi or the additive Schwarz preconditioner of :mod:`consph.schemes.constrained.schwarz`, warm-started,
@@ -33,28 +32,20 @@ iterations of consph.schemes.constrained.integrator, which recompute the true si
     whose KKT conditions are lam >= 0, s - A lam <= 0, lam_j (s - A lam)_j = 0.
     Fast path: MPRGP (Dostal & Schoberl 2005, Algorithm 3.1; Dostal 2009, Sec. 7),
     matrix-free, on the Jacobi-scaled problem y = D^{1/2} lam (a positive diagonal
-    scaling keeps the bound lam >= 0 a bound).  Its expansion step is ABAR = 1.9 over the
+    scaling keeps the bound lam >= 0 a bound).  Its expansion step is ``abar`` over the
     power-iteration estimate of ||A~|| (the theory allows up to 2 / ||A~||), guarded: an
-    expansion that raises the cost is undone and the step halved.  Measured against 1.0: the
-    dam break (N = 40, T = 3.5) 138 products per step instead of 164, the hydrostatic tank
-    44 instead of 54; the guard never fired in 43 000 expansions (dam break N = 40, impact
-    N = 20, hydrostatic tank; metrics.json counts it, ``mprgp_expansions_undone``).  The
-    callers (consph.schemes.constrained.solver) pose the QP in the increment from their warm start, so MPRGP
-    starts from zero and needs no product for its first gradient, and the norm estimate
-    continues the previous solve's power vector (NPOW_WARM = 1 step instead of 5 from a fixed
-    start): the dam break (N = 40, T = 3.5) 121.8 products per step instead of 127.5 at tol
-    1e-4, 13.2 instead of 17.8 at tol 1e-2.
+    expansion that raises the cost is undone and the step halved (docs/decisions.md,
+    'MPRGP expansion step (abar)').  The callers (consph.schemes.constrained.solver) pose the
+    QP in the increment from their warm start, so MPRGP starts from zero and needs no product
+    for its first gradient, and the norm estimate continues the previous solve's power vector
+    for ``npow_warm`` steps (docs/decisions.md, 'MPRGP increment form and power iteration').
     The stopping test is a max-norm one (max |g^P| <= tol), while Dostal's proportioning test
-    compares 2-norms: a few rows at their bound with a negative gradient (near-surface rows that
-    must become active) can hold the max-norm criterion while the free gradient's 2-norm keeps
-    MPRGP in conjugate-gradient steps.  So a proportioning step (an exact line search along the
-    chopped gradient, which lowers the cost) is also taken when the bound rows' max |g^P| exceeds
-    PROPORTION_MAX = 1 times the free rows' and the tolerance.  Measured at tol 1e-3 (one thread,
-    products per step, pos + vel, without -> with): dam break N = 40 14.8 + 45.3 -> 11.5 + 38.8, N = 80
-    37.2 + 84.3 -> 24.7 + 68.9; impact N = 40 25.0 + 75.6 -> 16.8 + 61.1; hydrostatic tank 1.5 + 8.6
-    -> 1.0 + 4.5; still column N = 1e5, 45 steps from rest, 240 + 387 -> 163 + 50 (its worst
-    velocity solve 4588 -> 363 products).  Reference: OSQP (Stellato et al. 2020)
-    on the explicit sparse A, with solution polishing.
+    compares 2-norms, so a proportioning step (an exact line search along the chopped
+    gradient) is also taken when the bound rows' max |g^P| exceeds ``proportion_max`` times
+    the free rows' and the tolerance: a few bound rows with a negative gradient can otherwise
+    hold the stopping test while MPRGP stays in conjugate-gradient steps (docs/decisions.md,
+    'Max-norm proportioning').  Reference: OSQP (Stellato et al. 2020) on the explicit sparse
+    A, with solution polishing.
 
 Every reduction is serial (fixed order), the sweeps are parallel gathers, so the
 iterates are bit-identical for any number of threads.
@@ -307,7 +298,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
     nrm = np.sqrt(_dot(p, p))
     for j in range(nf):
         pw[j] = p[j] / nrm
-    # the expansion step: ABAR / ||A~||, within Dostal's (0, 2/||A~||] while the estimate is within
+    # the expansion step: abar / ||A~||, within Dostal's (0, 2/||A~||] while the estimate is within
     # 5 % of the norm; an expansion that raises the cost (a low estimate) is undone and abar halved
     abar = abar0 / lmax
     nhalf = 0
@@ -348,7 +339,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         if res <= tol or nmv >= maxit:
             break
         # proportional iterate (Dostal's test, 2-norms), unless the bound rows hold the max-norm stopping
-        # criterion (rb > prop_max rf, rb > tol): then release them first (see PROPORTION_MAX)
+        # criterion (rb > prop_max rf, rb > tol): then release them first (``proportion_max``)
         if bb <= gamma_p * gamma_p * pt and (prop_max <= 0.0 or rb <= prop_max * rf or rb <= tol):
             _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, p, sy, tmp, Ap)
             nmv += 1
