@@ -39,7 +39,7 @@ def run(scheme, N, overrides):
         sim.step(dt)
         el += time.perf_counter() - t0
         n += 1
-    st = getattr(sim, "stats", None)
+    st = sim.summary().get("constraint_solver")
     its = None if st is None else ((st["cg_iters"] / sim.n_steps, st["vel_iters"] / sim.n_steps))
     return n, el, its
 

@@ -88,13 +88,16 @@ def main(argv=None):
     try:
         if args.cmd == "cases":
             from consph.cases import CASES
+            width = max(len(name) for name in CASES) + 2
             for c in CASES.values():
-                print(f"{c.name:18s} {c.description} [default scheme {c.default_scheme}]")
+                print(f"{c.name:{width}s}{c.description} [default scheme {c.default_scheme}]")
             return 0
         if args.cmd == "stability":
             return _stability(args)
         if args.cmd == "sweep":
             from consph.run.sweep import executor_from_spec, run_sweep
+            if args.jobs < 1:
+                raise ParameterError("--jobs", args.jobs, ">= 1")
             try:
                 res = [int(r) for r in args.resolutions.split(",")]
             except ValueError:

@@ -169,10 +169,10 @@ def _image(d, length, periodic, a):
     return d
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _gather(x, order, xs):
-    """xs[s] = x[order[s]]: positions in cell order, so a cell's particles are contiguous."""
-    for s in prange(order.size):
+    """xs[s] = x[order[s]]: positions in cell order, so a cell's particles are contiguous (a copy: serial)."""
+    for s in range(order.size):
         for a in range(x.shape[1]):
             xs[s, a] = x[order[s], a]
 
@@ -189,31 +189,14 @@ def pair_vector(x, a, b, length, periodic, out):
 
 
 @njit(cache=True, parallel=True)
-def _count(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, counts):
+def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, fill, counts, offsets, indices):
+    """Row i's neighbours within the cutoff, from its own and the adjacent cells: their number into
+    ``counts`` (``fill`` False), or their indices from ``offsets[i]`` on (``fill`` True).  One
+    function for the two passes of the build (one compilation: a parallel loop costs about 2 s)."""
     n, dim = x.shape
     for i in prange(n):
         cnt = 0
-        for k in range(adj.shape[1]):
-            c = adj[cell_of[i], k]
-            if c < 0:
-                break
-            for s in range(start[c], start[c + 1]):
-                if order[s] == i:
-                    continue
-                r2 = 0.0
-                for a in range(dim):
-                    d = _image(x[i, a] - xs[s, a], length, periodic, a)
-                    r2 += d * d
-                if r2 <= cutoff2:
-                    cnt += 1
-        counts[i] = cnt
-
-
-@njit(cache=True, parallel=True)
-def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets, indices):
-    n, dim = x.shape
-    for i in prange(n):
-        p = offsets[i]
+        p = offsets[i] if fill else 0
         for k in range(adj.shape[1]):
             c = adj[cell_of[i], k]
             if c < 0:
@@ -227,8 +210,13 @@ def _fill(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, offsets,
                     d = _image(x[i, a] - xs[s, a], length, periodic, a)
                     r2 += d * d
                 if r2 <= cutoff2:
-                    indices[p] = j
-                    p += 1
+                    if fill:
+                        indices[p] = j
+                        p += 1
+                    else:
+                        cnt += 1
+        if not fill:
+            counts[i] = cnt
 
 
 @njit(cache=True, parallel=True)
@@ -273,12 +261,12 @@ def build(x, box, cutoff, cell_size=None):
     c2 = cutoff * cutoff
     xs = np.empty_like(x)
     _gather(x, order, xs)
-    _count(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, counts)
     offsets = np.zeros(n + 1, dtype=np.int64)
+    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, False, counts, offsets, offsets)
     np.cumsum(counts, out=offsets[1:])
     nnz = int(offsets[-1])
     indices = np.empty(nnz, dtype=np.int64)
-    _fill(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, offsets, indices)
+    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, True, counts, offsets, indices)
     nl = NeighbourList(offsets, indices, np.empty((nnz, x.shape[1])), np.empty(nnz), cutoff)
     nl.mark_stale(x.copy(), box)          # rij, dist computed on first access (RATES never needs them)
     return nl

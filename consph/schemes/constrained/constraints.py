@@ -224,31 +224,29 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
 # ---------------------------------------------------------------------------------------
 
 @njit(cache=True, parallel=True)
-def _pair_count(nc, h, support, offsets, dist, counts):
-    rmax = support * h
-    for j in prange(nc):
-        cnt = 0
-        for q in range(offsets[j], offsets[j + 1]):
-            if dist[q] < rmax and dist[q] > 0.0:
-                cnt += 1
-        counts[j] = cnt
-
-
-@njit(cache=True, parallel=True)
-def _pair_fill(nc, kid, h, support, dim, offsets, indices, rij, dist, rho0, gptr, gidx, gvec):
+def _pair_scan(nc, kid, h, support, dim, offsets, indices, rij, dist, rho0, fill, counts, gptr, gidx, gvec):
+    """The pairs within the support (0 < r < rmax) of rows 0 .. nc-1: their number into ``counts``
+    (``fill`` False), or their G_jk from ``gptr[j]`` on (``fill`` True); one function for both passes
+    (one compilation)."""
     c = norm(kid, dim, h) / h
     rmax = support * h
     for j in prange(nc):
-        p = gptr[j]
+        cnt = 0
+        p = gptr[j] if fill else 0
         for q in range(offsets[j], offsets[j + 1]):
             r = dist[q]
-            if r >= rmax or r == 0.0:                      # the pairs _pair_count counted
+            if r >= rmax or r == 0.0:
+                continue
+            if not fill:
+                cnt += 1
                 continue
             F = gradient_factor(kid, c, h, rmax, r, dim)
             gidx[p] = indices[q]
             for d in range(dim):
                 gvec[p, d] = F * rij[q, d] / rho0
             p += 1
+        if not fill:
+            counts[j] = cnt
 
 
 def pair_gradients(nc, kernel, h, nl, rho0, dim):
@@ -257,13 +255,13 @@ def pair_gradients(nc, kernel, h, nl, rho0, dim):
     (gptr (nc+1,), gidx (npairs,), gvec (npairs, dim)).  grad_k sigma_j = -m_k G_jk (k != j),
     grad_j sigma_j = sum_k m_k G_jk."""
     counts = np.empty(nc, dtype=np.int64)
-    _pair_count(nc, h, kernel.support, nl.offsets, nl.dist, counts)
     gptr = np.zeros(nc + 1, dtype=np.int64)
+    args = (nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, rho0)
+    _pair_scan(*args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)))
     np.cumsum(counts, out=gptr[1:])
     gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep
     gvec = np.empty((int(gptr[-1]), dim))
-    _pair_fill(nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, rho0,
-               gptr, gidx, gvec)
+    _pair_scan(*args, True, counts, gptr, gidx, gvec)
     return gptr, gidx, gvec
 
 
