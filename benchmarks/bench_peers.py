@@ -1,0 +1,141 @@
+"""The 2D dam break with our WCSPH beside the peer codes' WCSPH, alternating, in fluid particle-steps/s.
+
+Codes (each skipped with a note when not installed; install recipe: benchmarks/README.md, "Peer codes"):
+
+- consph WCSPH, ``consph run dam-break --scheme wcsph --resolution 133`` (8,778 fluid particles,
+  the case defaults: Antuono et al. 2010 delta-SPH, delta 0.1, cubic spline, h = 1.3 dx), and the
+  same with ``--set diffusion=molteni`` (Molteni & Colagrossi 2009); the rate is n_fluid x steps
+  over metrics.json's ``stepping_time_s`` (wall time less numba's compilations);
+- PySPH 1.0b2's ``dam_break_2d`` example at dx = 0.015 (8,978 fluid particles; WCSPH, Tait EOS,
+  Wendland quintic kernel, alpha = 0.1, no delta-SPH), ``benchmarks/peers/pysph_dam_break_2d.py``;
+  the rate is n_fluid x steps over the "Run took" time of its log;
+- SPlisHSPlasH 2.19's 2D WCSPH (``DamBreakModel_2D``, 9,025 fluid particles, r = 0.0078125;
+  summation density, no density diffusion, volume-map boundaries), headless through pysplishsplash;
+  the rate is its stepping loop's.
+
+Each repeat runs every code once (A, B, C, A, B, C), one thread unless ``--threads``; printed: the
+min and median per code and end time, and our ratio to each peer (median over median).
+
+    python benchmarks/bench_peers.py [--peers /tmp/peers] [--t-end 0.1,0.3] [--repeats 2] [--threads 1]
+"""
+import argparse
+import glob
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SHARED = HERE / "peers"                 # the install script and the peers' drivers
+
+
+def env_threads(n):
+    return dict(os.environ, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
+
+
+def consph(t_end, threads, work, extra=()):
+    out = Path(work) / "consph"
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "consph.run.cli", "run", "dam-break", "--scheme", "wcsph", "--resolution", "133",
+           "--t-end", str(t_end), "--out", str(out), "--quiet", *extra]
+    subprocess.run(cmd, check=True, env=env_threads(threads), capture_output=True)
+    m = json.loads((out / "metrics.json").read_text())
+    return m["n_fluid"] * m["n_steps"] / m["stepping_time_s"]
+
+
+def pysph(peers, t_end, threads, work):
+    py = Path(peers) / "venv" / "bin" / "python"
+    driver = SHARED / "pysph_dam_break_2d.py"
+    out = Path(work) / "pysph"
+    shutil.rmtree(out, ignore_errors=True)
+    env = dict(env_threads(threads), HOME=f"{peers}/home", MPLCONFIGDIR=f"{peers}/home/mpl")
+    cmd = [str(py), str(driver), "--dx", "0.015", "--tf", str(t_end), "--pfreq", "100000", "-d", str(out)]
+    if threads > 1:
+        cmd.append("--openmp")
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=work)
+    text = p.stdout + p.stderr + "".join(Path(f).read_text() for f in glob.glob(str(out / "*.log")))
+    took = re.findall(r"Run took:?\s*([0-9.]+)\s*secs", text)
+    if p.returncode != 0 or not took:
+        raise RuntimeError(f"PySPH run failed or no 'Run took' in its log:\n{text[-2000:]}")
+    n_steps = _pysph_steps(out, text)
+    return 8978 * n_steps / float(took[-1])
+
+
+def _pysph_steps(out, text):
+    """The step count of a PySPH run from its info file (``completed``/``count``) or its log."""
+    for f in glob.glob(str(out / "*.info")):
+        info = json.loads(Path(f).read_text())
+        for key in ("count", "iteration", "n_steps"):
+            if key in info:
+                return int(info[key])
+    found = re.findall(r"(\d+)\s+(?:iterations|steps)", text)
+    if found:
+        return int(found[-1])
+    raise RuntimeError("no step count in PySPH's output")
+
+
+def splash(peers, t_end, threads, work):
+    py = Path(peers) / "venv" / "bin" / "python"
+    scene = Path(peers) / "scenes" / "DamBreak2D_WCSPH_r0078.json"
+    if not scene.exists():
+        subprocess.run([str(py), str(SHARED / "splash_scenes.py")], check=True, env=dict(os.environ, PEERS=str(peers)),
+                       capture_output=True)
+    lib = "/lib/x86_64-linux-gnu"
+    env = dict(env_threads(threads), LD_PRELOAD=f"{lib}/libGLdispatch.so.0 {lib}/libOpenGL.so.0 {lib}/libGLX.so.0 "
+                                                 f"{lib}/libGL.so.1")
+    out = Path(work) / "splash"
+    shutil.rmtree(out, ignore_errors=True)
+    p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out)], env=env,
+                       capture_output=True, text=True)
+    line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
+    if p.returncode != 0 or not line:
+        raise RuntimeError(f"SPlisHSPlasH run failed:\n{(p.stdout + p.stderr)[-2000:]}")
+    return json.loads(line[-1][7:])["particle_steps_per_s"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--peers", default=os.environ.get("PEERS", "/tmp/peers"))
+    ap.add_argument("--t-end", default="0.1,0.3")
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=1)
+    a = ap.parse_args(argv)
+    py = Path(a.peers) / "venv" / "bin" / "python"
+    codes = {"consph WCSPH (Antuono)": lambda t, w: consph(t, a.threads, w),
+             "consph WCSPH (Molteni)": lambda t, w: consph(t, a.threads, w, ("--set", "diffusion=molteni"))}
+    if py.exists() and subprocess.run([str(py), "-c", "import pysph"], capture_output=True).returncode == 0:
+        codes["PySPH WCSPH"] = lambda t, w: pysph(a.peers, t, a.threads, w)
+    else:
+        print(f"PySPH: not installed under {a.peers} (skipped)")
+    if py.exists() and subprocess.run([str(py), "-c", "import importlib.util as u; "
+                                       "assert u.find_spec('pysplishsplash')"], capture_output=True).returncode == 0:
+        codes["SPlisHSPlasH WCSPH"] = lambda t, w: splash(a.peers, t, a.threads, w)
+    else:
+        print(f"SPlisHSPlasH: not installed under {a.peers} (skipped)")
+    work = tempfile.mkdtemp(prefix="peers-")
+    try:
+        for t in (float(v) for v in a.t_end.split(",")):
+            res = {name: [] for name in codes}
+            for k in range(a.repeats):
+                for name, fn in codes.items():
+                    rate = fn(t, work)
+                    res[name].append(rate)
+                    print(f"t_end {t:g} repeat {k + 1}: {name:24s} {rate / 1e6:.3f} M fluid particle-steps/s",
+                          flush=True)
+            ours = statistics.median(res["consph WCSPH (Antuono)"])
+            print(f"\nt_end = {t:g} s, {a.threads} thread(s): min / median M fluid particle-steps/s, our ratio")
+            for name, r in res.items():
+                med = statistics.median(r)
+                print(f"  {name:24s} {min(r) / 1e6:.3f} / {med / 1e6:.3f}   consph (Antuono) / this: {ours / med:.2f}")
+            print()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
