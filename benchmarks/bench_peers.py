@@ -85,6 +85,9 @@ def splash(peers, t_end, threads, work):
     if not scene.exists():
         subprocess.run([str(py), str(SHARED / "splash_scenes.py")], check=True, env=dict(os.environ, PEERS=str(peers)),
                        capture_output=True)
+    models = Path(peers) / "models"             # the scenes name their meshes as ../models/... from their folder
+    if not models.exists():
+        models.symlink_to(Path(peers) / "venv" / "bin" / "data" / "models")
     lib = "/lib/x86_64-linux-gnu"
     env = dict(env_threads(threads), LD_PRELOAD=f"{lib}/libGLdispatch.so.0 {lib}/libOpenGL.so.0 {lib}/libGLX.so.0 "
                                                  f"{lib}/libGL.so.1")
