@@ -67,16 +67,12 @@ def pysph(peers, t_end, threads, work):
 
 
 def _pysph_steps(out, text):
-    """The step count of a PySPH run from its info file (``completed``/``count``) or its log."""
-    for f in glob.glob(str(out / "*.info")):
-        info = json.loads(Path(f).read_text())
-        for key in ("count", "iteration", "n_steps"):
-            if key in info:
-                return int(info[key])
-    found = re.findall(r"(\d+)\s+(?:iterations|steps)", text)
-    if found:
-        return int(found[-1])
-    raise RuntimeError("no step count in PySPH's output")
+    """The step count of a PySPH run: the iteration number of its last output file (``NAME_ITER.hdf5``;
+    with --pfreq beyond the run it writes only the first and the last)."""
+    its = [int(m.group(1)) for f in glob.glob(str(out / "*.hdf5")) for m in [re.search(r"_(\d+)\.hdf5$", f)] if m]
+    if not its:
+        raise RuntimeError(f"no output files of PySPH in {out}:\n{text[-1000:]}")
+    return max(its)
 
 
 def splash(peers, t_end, threads, work):
