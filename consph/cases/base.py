@@ -11,7 +11,7 @@ from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscos
 
 @dataclass(frozen=True)
 class CaseParams:
-    """Common parameters (conventions.md, "Common parameters"); cases change the defaults.
+    """Common parameters (docs/conventions.md, "Common parameters"); cases change the defaults.
 
     kernel: registry name          h_factor: h / dx            cfl: Courant number
     c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)

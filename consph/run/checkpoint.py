@@ -1,6 +1,6 @@
 """Checkpoints: everything a step reads, written atomically, so a restart continues bit for bit.
 
-A checkpoint is one ``.npz`` in ``DIR/checkpoints/`` (conventions.md), named by the
+A checkpoint is one ``.npz`` in ``DIR/checkpoints/`` (docs/conventions.md), named by the
 step count, holding
 
 - the scheme's state, :meth:`consph.schemes.base.Scheme.state` (arrays in the archive,

@@ -1,4 +1,4 @@
-"""Command line (conventions.md): ``consph cases``, ``consph run CASE ...``, ``consph restart DIR ...``,
+"""Command line (docs/conventions.md): ``consph cases``, ``consph run CASE ...``, ``consph restart DIR ...``,
 ``consph sweep CASE ...`` and ``consph stability CASE ...`` (consph.run.stability).
 
 Thin: it parses, calls :func:`consph.run.simulate.run_case`, and maps errors to exit
