@@ -69,11 +69,12 @@ class Scheme(abc.ABC):
 
     # ------------------------------------------------------------------ checkpoints
     def _owner(self, name):
-        obj, *path = name.split(".")
+        """(object, attribute) of a STATE name: "x" is self.x, "solver.power" is self.solver.power."""
+        *path, attr = name.split(".")
         owner = self
-        for part in [obj] + path[:-1] if path else []:
+        for part in path:
             owner = getattr(owner, part)
-        return owner, (path[-1] if path else obj)
+        return owner, attr
 
     def state(self):
         """name -> value of everything a step reads (:attr:`STATE`), and the neighbour lists' build history."""
