@@ -34,3 +34,11 @@ def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False):
         right = "" if hi is None else f"{'<' if hi_open else '<='} {hi}"
         raise ParameterError(name, value, " and ".join(x for x in (left, right) if x) or "a finite number")
     return value
+
+
+def check_integer(name, value, lo=None, hi=None):
+    """check_range, and ParameterError unless the value is a whole number; return it."""
+    check_range(name, value, lo, hi)
+    if int(value) != value:
+        raise ParameterError(name, value, "an integer")
+    return value

@@ -2,7 +2,7 @@
 import dataclasses
 from dataclasses import dataclass, field, fields
 
-from consph.errors import ParameterError, check_range
+from consph.errors import ParameterError, check_integer, check_range
 from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
 from consph.sph.kernels import get_kernel
 from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
@@ -60,15 +60,15 @@ class CaseParams:
         check_range("delta", self.delta, 0.0, 1.0)
         DIFFUSION_FORMS.check(self.diffusion)
         check_range("tol", self.tol, 1e-12, 0.1)
-        _integer("seed", self.seed, 0, None)
+        check_integer("seed", self.seed, 0, None)
         if not isinstance(self.shifting, bool):
             raise ParameterError("shifting", self.shifting, "true or false")
         if self.dt is not None:
             check_range("dt", self.dt, 0.0, lo_open=True)
-        _integer("vtk_every", self.vtk_every, 0, None)
+        check_integer("vtk_every", self.vtk_every, 0, None)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         # the constrained scheme's own: checked here too, so that a WCSPH run refuses them as well
-        _integer("max_iter", self.max_iter, 1, 1000)
+        check_integer("max_iter", self.max_iter, 1, 1000)
         check_range("compliance", self.compliance, 0.0, 0.1)
         check_range("proximal", self.proximal, 0.0, 0.1)
         VELOCITY_MODES.check(self.velocity)
@@ -114,12 +114,6 @@ def free_surface_terms(p, g, ramp=0.0):
     if p.shifting:
         terms.append(Shifting())          # the scene refuses it with a free surface (a clear error)
     return terms
-
-
-def _integer(name, value, lo, hi):
-    check_range(name, value, lo, hi)
-    if int(value) != value:
-        raise ParameterError(name, value, "an integer")
 
 
 def _coerce(name, value, f):

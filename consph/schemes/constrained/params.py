@@ -7,7 +7,7 @@ metrics.json.  The figures behind each default are in docs/decisions.md.
 import dataclasses
 from dataclasses import dataclass, field
 
-from consph.errors import ParameterError, check_range
+from consph.errors import ParameterError, check_integer, check_range
 from consph.registry import Registry
 
 VELOCITY_MODES = Registry("velocity", {
@@ -27,12 +27,6 @@ PRECONDITIONERS = Registry("precond", {
     "schwarz": "consph.schemes.constrained.solver:SchwarzPrecond",
     "amg": "consph.schemes.constrained.solver:AMGPrecond",
 })
-
-
-def _integer(name, value, lo, hi):
-    check_range(name, value, lo, hi)
-    if int(value) != value:
-        raise ParameterError(name, value, "an integer")
 
 
 @dataclass(frozen=True)
@@ -83,13 +77,13 @@ class SolverParams:
         check_range("proportion_max", self.proportion_max, 0.0)
         check_range("position_compliance", self.position_compliance, 0.0, 0.1)
         check_range("abar", self.abar, 0.0, 2.0, lo_open=True, hi_open=True)
-        _integer("npow_warm", self.npow_warm, 1, 100)
-        _integer("npow_cold", self.npow_cold, 1, 100)
-        _integer("osqp_max_n", self.osqp_max_n, 0, 10 ** 6)
-        _integer("schwarz_after", self.schwarz_after, 0, 10 ** 6)
+        check_integer("npow_warm", self.npow_warm, 1, 100)
+        check_integer("npow_cold", self.npow_cold, 1, 100)
+        check_integer("osqp_max_n", self.osqp_max_n, 0, 10 ** 6)
+        check_integer("schwarz_after", self.schwarz_after, 0, 10 ** 6)
         check_range("schwarz_block", self.schwarz_block, 1.0, 50.0)
-        _integer("schwarz_grids", self.schwarz_grids, 1, 2)
-        _integer("amg_rebuild_iters", self.amg_rebuild_iters, 1, 10 ** 6)
+        check_integer("schwarz_grids", self.schwarz_grids, 1, 2)
+        check_integer("amg_rebuild_iters", self.amg_rebuild_iters, 1, 10 ** 6)
 
     @classmethod
     def names(cls):
@@ -146,8 +140,8 @@ class ConstrainedParams:
         if self.dt is not None:
             check_range("dt", self.dt, 0.0, lo_open=True)
         check_range("tol", self.tol, 1e-12, 0.1)
-        _integer("max_iter", self.max_iter, 1, 1000)
-        _integer("cg_max_iter", self.cg_max_iter, 1, 10 ** 6)
+        check_integer("max_iter", self.max_iter, 1, 1000)
+        check_integer("cg_max_iter", self.cg_max_iter, 1, 10 ** 6)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         check_range("skin", self.skin, 0.0, 1.0)
         if self.surface_deficit is not None:
