@@ -77,7 +77,8 @@ class WCSPH(Scheme):
         self.nf = nf = pa.n_fluid
         self.t, self.n_steps = 0.0, 0
         self.space = scene.pair_space()
-        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
+        # wall rows sum over fluid neighbours only (Adami et al. 2012): no wall-wall pairs are listed
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nf)
         self.eos = Tait(scene.rho0, params.c0, params.gamma).as_array()
         if np.any(self.p[:nf] != 0.0):      # an initial pressure field (e.g. hydrostatic) sets rho
             density_from_pressure(self.p, nf, self.eos, self.rho)

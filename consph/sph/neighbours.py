@@ -1,9 +1,11 @@
 """Fixed-radius neighbour search on a background cell grid; no physics here.
 
 Positions, a box, its periodic axes and a cutoff go in; neighbour lists in CSR form
-come out: ``offsets`` (N + 1), ``indices`` (nnz), ``rij`` = x_i - x_j (nnz x dim,
-minimum image on periodic axes) and ``dist`` = |rij| (nnz).  Row i lists every
-j != i with |x_i - x_j| <= cutoff.
+come out: ``offsets`` (N + 1, int64), ``indices`` (nnz, int32), ``rij`` = x_i - x_j
+(nnz x dim, minimum image on periodic axes) and ``dist`` = |rij| (nnz).  Row i lists
+every j != i with |x_i - x_j| <= cutoff; with ``partial_from = n0`` the rows i >= n0
+list only the columns j < n0 (index ranges, no physics: a caller whose rows n0 .. N-1
+never sum over each other does not store those pairs).
 
 The grid is the seed's linked-cell scheme (CEHINAV-SPH ``Linklist``,
 ``Max-particle``, ``Num-particle``; Hockney & Eastwood 1988, Sec. 8-4) in its
@@ -42,8 +44,9 @@ class NeighbourList:
     RATES does) never pays for the refresh.
     """
 
-    def __init__(self, offsets, indices, rij, dist, cutoff):
-        self.offsets, self.indices, self._rij, self._dist, self.cutoff = offsets, indices, rij, dist, cutoff
+    def __init__(self, offsets, indices, cutoff, dim):
+        self.offsets, self.indices, self.cutoff, self.dim = offsets, indices, cutoff, dim
+        self._rij = self._dist = None          # allocated on first access: WCSPH never reads them
         self._stale = None
 
     @property
@@ -54,6 +57,8 @@ class NeighbourList:
         self._stale = (x, box)
 
     def _fresh(self):
+        if self._rij is None:
+            self._rij, self._dist = np.empty((self.nnz, self.dim)), np.empty(self.nnz)
         if self._stale is not None:
             x, box = self._stale
             self._stale = None
@@ -189,21 +194,23 @@ def pair_vector(x, a, b, length, periodic, out):
 
 
 @njit(cache=True, parallel=True)
-def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, fill, counts, offsets, indices):
-    """Row i's neighbours within the cutoff, from its own and the adjacent cells: their number into
-    ``counts`` (``fill`` False), or their indices from ``offsets[i]`` on (``fill`` True).  One
-    function for the two passes of the build (one compilation: a parallel loop costs about 2 s)."""
+def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, n0, fill, counts, offsets, indices):
+    """Row i's neighbours within the cutoff, from its own and the adjacent cells (rows i >= n0: only
+    j < n0): their number into ``counts`` (``fill`` False), or their indices from ``offsets[i]`` on
+    (``fill`` True).  One function for the two passes of the build (one compilation: a parallel loop
+    costs about 2 s)."""
     n, dim = x.shape
     for i in prange(n):
         cnt = 0
         p = offsets[i] if fill else 0
+        jmax = n0 if i >= n0 else n
         for k in range(adj.shape[1]):
             c = adj[cell_of[i], k]
             if c < 0:
                 break
             for s in range(start[c], start[c + 1]):
                 j = order[s]
-                if j == i:
+                if j == i or j >= jmax:
                     continue
                 r2 = 0.0
                 for a in range(dim):
@@ -244,30 +251,33 @@ def _check_inputs(x, box, cutoff, cell_size):
                                  f">= 2 x cutoff = {2.0 * cutoff}")
 
 
-def build(x, box, cutoff, cell_size=None):
+def build(x, box, cutoff, cell_size=None, partial_from=None):
     """Neighbour lists of ``x`` (N x dim, m) within ``cutoff`` (m) in ``box``.
 
     Positions on periodic axes may be any image; non-periodic axes clamp particles
     outside [lo, hi) into the edge cells (the caller checks the domain);
-    ``cell_size`` >= cutoff sets the grid spacing.
+    ``cell_size`` >= cutoff sets the grid spacing; rows from ``partial_from`` on list
+    only columns below it (None: every row lists every column).
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     cutoff = float(cutoff)
     cell_size = cutoff if cell_size is None else float(cell_size)
     _check_inputs(x, box, cutoff, cell_size)
-    cell_of, start, order, adj = _grid(x, box.lo, box.length, box.periodic, cell_size)
     n = x.shape[0]
+    n0 = n if partial_from is None else int(check_range("partial_from", partial_from, 0, n))
+    cell_of, start, order, adj = _grid(x, box.lo, box.length, box.periodic, cell_size)
     counts = np.empty(n, dtype=np.int64)
     c2 = cutoff * cutoff
     xs = np.empty_like(x)
     _gather(x, order, xs)
     offsets = np.zeros(n + 1, dtype=np.int64)
-    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, False, counts, offsets, offsets)
+    indices0 = np.empty(0, dtype=np.int32)
+    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, n0, False, counts, offsets, indices0)
     np.cumsum(counts, out=offsets[1:])
     nnz = int(offsets[-1])
-    indices = np.empty(nnz, dtype=np.int64)
-    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, True, counts, offsets, indices)
-    nl = NeighbourList(offsets, indices, np.empty((nnz, x.shape[1])), np.empty(nnz), cutoff)
+    indices = np.empty(nnz, dtype=np.int32)        # half the bytes of int64: the lists are most of the memory
+    _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, n0, True, counts, offsets, indices)
+    nl = NeighbourList(offsets, indices, cutoff, x.shape[1])
     nl.mark_stale(x.copy(), box)          # rij, dist computed on first access (RATES never needs them)
     return nl
 
@@ -275,6 +285,8 @@ def build(x, box, cutoff, cell_size=None):
 def refresh(nl, x, box):
     """Recompute ``nl.rij`` and ``nl.dist`` in place for new positions ``x``."""
     nl._stale = None
+    if nl._rij is None:
+        nl._rij, nl._dist = np.empty((nl.nnz, nl.dim)), np.empty(nl.nnz)
     _refresh(x, box.length, box.periodic, nl.offsets, nl.indices, nl._rij, nl._dist)
     return nl
 
@@ -301,10 +313,13 @@ class VerletList:
         Interaction radius (m), e.g. the kernel support.
     skin : float
         Extra list radius (m), >= 0.  0 rebuilds every call.
+    partial_from : int or None
+        Rows from this index on list only the columns below it (see :func:`build`).
     """
 
-    def __init__(self, box, radius, skin):
+    def __init__(self, box, radius, skin, partial_from=None):
         self.box = box
+        self.partial_from = partial_from
         self.radius = check_range("radius", float(radius), 0.0, lo_open=True)
         self.skin = check_range("skin", float(skin), 0.0)
         self.nl = None
@@ -316,7 +331,8 @@ class VerletList:
         limit = (0.5 * self.skin) ** 2
         if (self.nl is None or self._x0.shape != x.shape or self.skin == 0.0
                 or _max_disp2(x, self._x0, self.box.length, self.box.periodic) > limit):
-            self.nl = build(x, self.box, self.radius + self.skin)
+            self.nl = None                # the old lists go before the new ones are built: half the peak
+            self.nl = build(x, self.box, self.radius + self.skin, partial_from=self.partial_from)
             self._x0 = x.copy()
             self.n_builds += 1
         else:
@@ -338,6 +354,6 @@ class VerletList:
         self.nl, self._x0 = None, None
         if x0 is not None:
             self._x0 = np.array(x0, dtype=np.float64, copy=True)
-            self.nl = build(self._x0, self.box, self.radius + self.skin)
+            self.nl = build(self._x0, self.box, self.radius + self.skin, partial_from=self.partial_from)
             self.nl.mark_stale(x, self.box)
         self.n_builds = int(n_builds)

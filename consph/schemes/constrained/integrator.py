@@ -96,9 +96,6 @@ class Constrained(Scheme):
         self.nf = nf = pa.n_fluid
         self.t, self.n_steps = 0.0, 0
         self.space = scene.pair_space()
-        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support)
-        nl = self.neighbours.update(self.x)
-        self.rho0 = reference_density(scene, nl, self.m)
         has_fs = scene.has(FreeSurface)
         if params.unilateral and not has_fs:
             raise ParameterError("unilateral", True, "only for scenes that declare FreeSurface()")
@@ -108,6 +105,10 @@ class Constrained(Scheme):
         self.unilateral = has_fs if params.unilateral is None else bool(params.unilateral)
         # constraint rows: the fluid, and with unilateral constraints the walls too (see module docstring)
         self.nc = nc = pa.n if self.unilateral else nf
+        # rows beyond the constraint rows sum over fluid neighbours only: no wall-wall pairs listed for them
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nc)
+        nl = self.neighbours.update(self.x)
+        self.rho0 = reference_density(scene, nl, self.m)
         self.rho = np.full(pa.n, self.rho0)
         density(nc, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nc])
         self.lam = np.zeros(pa.n)
