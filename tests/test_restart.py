@@ -30,6 +30,11 @@ RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t
                             overrides={"vtk_every": 8}), 2, True),
     "mprgp": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
                    overrides={"qp_solver": "mprgp", "vtk_every": 8}), 7, True),
+    # rows re-sorted by cell at every rebuild (issue 14): a restart across re-sorts is bit for bit too
+    "wcsph-sorted": (dict(case="dam-break", scheme="wcsph", resolution=8, t_end=0.1,
+                          overrides={"order": "cell", "vtk_every": 50}), 60, True),
+    "mprgp-sorted": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                          overrides={"qp_solver": "mprgp", "order": "cell", "vtk_every": 8}), 7, True),
     # OSQP: about 2 s per step here (its velocity QP runs to max_iter), so two steps at N = 4
     "osqp": (dict(case="dam-break", scheme="constrained", resolution=4, t_end=get_case("dam-break").t_of_T(0.1),
                   overrides={"qp_solver": "osqp"}), 1, False),

@@ -3,6 +3,7 @@ import dataclasses
 from dataclasses import dataclass, field, fields
 
 from consph.errors import ParameterError, check_integer, check_range
+from consph.schemes.base import ORDERINGS
 from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
 from consph.sph.kernels import get_kernel
 from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
@@ -21,6 +22,8 @@ class CaseParams:
     shifting: particle shifting    seed: random seed           dt: forced time step (s)
     vtk_every: VTU output every K steps (0: only at output times)
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
+    skin: Verlet skin, fraction of the kernel support (None: the scheme's default)
+    order: row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS: scene, cell)
     max_iter, velocity, qp_solver, precond, compliance, proximal: constrained scheme
         (consph.schemes.constrained.params.ConstrainedParams validates them)
     solver: the constrained scheme's solver tuning (consph.schemes.constrained.params.SolverParams);
@@ -41,6 +44,8 @@ class CaseParams:
     dt: float | None = None
     vtk_every: int = 1000
     rho_err_bound: float = 0.1
+    skin: float | None = None
+    order: str = "scene"
     max_iter: int = 20
     velocity: str = "rattle"
     qp_solver: str = "auto"
@@ -67,6 +72,9 @@ class CaseParams:
             check_range("dt", self.dt, 0.0, lo_open=True)
         check_integer("vtk_every", self.vtk_every, 0, None)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
+        if self.skin is not None:
+            check_range("skin", self.skin, 0.0, 1.0)
+        ORDERINGS.check(self.order)
         # the constrained scheme's own: checked here too, so that a WCSPH run refuses them as well
         check_integer("max_iter", self.max_iter, 1, 1000)
         check_range("compliance", self.compliance, 0.0, 0.1)

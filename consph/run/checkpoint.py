@@ -30,10 +30,10 @@ import numpy as np
 
 from consph.errors import ParameterError
 
-FORMAT = 2          # 2: the Scheme interface's state() names (1: attribute lists per scheme)
+FORMAT = 3          # 3: with the rows' permanent ids (2: the Scheme interface's names, 1: attribute lists)
 KEEP = 2
 SUBDIR = "checkpoints"
-# arrays rebuilt identically from the scene; saved only to check a restart builds the same particles in the same order
+# per-row arrays the scene rebuilds identically: a restart checks them, in the scene's order (ids), against the saved
 STATIC_CHECKED = ("m", "kind")
 
 
@@ -68,8 +68,12 @@ def capture(sim):
 
 def restore(sim, arrays, header):
     """Put a captured state back into a freshly built scheme of the same scene, in place."""
+    ids = arrays["sim__ids"]
     for name in STATIC_CHECKED:
-        have, saved = getattr(sim, name), arrays["sim__" + name]
+        have, saved = sim.original_order(getattr(sim, name)), arrays["sim__" + name]
+        if have.shape == saved.shape == ids.shape[:1] + saved.shape[1:]:
+            saved = saved.copy()
+            saved[ids] = arrays["sim__" + name]
         if have.shape != saved.shape or not np.array_equal(have, saved):
             raise CheckpointError(f"the rebuilt scene differs from the checkpoint's ({name} of the particles)")
     state = {}

@@ -53,9 +53,10 @@ def write_json(path, data):
 
 
 def write_state(path, sim):
-    """x, v, rho, p, m, kind, t of an integrator as .npz (atomic)."""
+    """x, v, rho, p, m, kind, t of an integrator as .npz (atomic), rows in the scene's particle order."""
     tmp = path + ".tmp.npz"
-    np.savez(tmp, x=sim.x, v=sim.v, rho=sim.rho, p=sim.pressure(), m=sim.m, kind=sim.kind, t=sim.t)
+    o = sim.original_order
+    np.savez(tmp, x=o(sim.x), v=o(sim.v), rho=o(sim.rho), p=o(sim.pressure()), m=o(sim.m), kind=o(sim.kind), t=sim.t)
     os.replace(tmp, path)
 
 
@@ -89,14 +90,14 @@ class VtkSeries:
         from pyevtk.vtk import VtkGroup
         k = len(self.files)
         base = os.path.join(self.dir, f"{self.name}_{k:05d}")
+        o = sim.original_order                     # rows in the scene's particle order
         x = np.zeros((sim.x.shape[0], 3))
-        x[:, :sim.x.shape[1]] = sim.x
+        x[:, :sim.x.shape[1]] = o(sim.x)
         v = np.zeros_like(x)
-        v[:, :sim.v.shape[1]] = sim.v
+        v[:, :sim.v.shape[1]] = o(sim.v)
         c = [np.ascontiguousarray(x[:, d]) for d in range(3)]
         data = {"velocity": tuple(np.ascontiguousarray(v[:, d]) for d in range(3)),
-                "rho": np.ascontiguousarray(sim.rho), "p": np.ascontiguousarray(sim.pressure()),
-                "kind": sim.kind.astype(np.int32)}
+                "rho": o(sim.rho), "p": o(sim.pressure()), "kind": o(sim.kind).astype(np.int32)}
         path = pointsToVTK(base, *c, data=data)
         self.files.append((path, sim.t))
         group = VtkGroup(os.path.join(self.dir, self.name))

@@ -133,6 +133,14 @@ def restart_case(directory, t_end=None, out=None, quiet=True):
     return run.loop(quiet, t0)
 
 
+def _in_scene_order(exc, sim):
+    """The failure with its worst particle named by its permanent id (the scene's order), not its row."""
+    d = exc.diagnostic
+    if d["particle"] is None:
+        return exc
+    return RunFailed(d["check"], d["step"], d["t"], int(sim.ids[d["particle"]]), d["detail"], d["remedy"])
+
+
 class _Run:
     """The time loop's state: output times, their index k, dts, timeseries rows, snapshots, VTU series."""
 
@@ -269,14 +277,15 @@ class _Run:
                     self.log_step()
                 if self.every and (sim.n_steps % self.every == 0 or self.k == len(times)):
                     self.write_checkpoint(time.perf_counter() - t0)
-        except RunFailed as exc:
+        except RunFailed as failed:
+            exc = _in_scene_order(failed, sim)
             wall = self.wall_before + time.perf_counter() - t0
             write_series(os.path.join(self.out, "timeseries.csv"), self.rows)
             write_state(os.path.join(self.out, "failed_state.npz"), sim)
             write_json(os.path.join(self.out, "metrics.json"), dict(
                 self.meta, status="failed", failure=exc.diagnostic, n_steps=sim.n_steps, errors=self.errors,
                 **self.timing(wall), restarted_from=self.restarted_from, provenance=provenance()))
-            raise
+            raise exc from None
         finally:
             if limits is not None:
                 limits.unregister()

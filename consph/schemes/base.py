@@ -11,6 +11,10 @@ A scheme owns the state of one :class:`~consph.sph.scene.Scene` and exposes
   :meth:`summary` (statistics of the run);
 - :meth:`record`: the last step's per-step record (a row of steps.csv) or None, with the
   columns :attr:`RECORD_COLUMNS`;
+- :meth:`neighbour_lists`: the lists at the current positions; at a rebuild the rows are first
+  re-sorted by the ``order`` the scheme was given (:data:`ORDERINGS`), every array named in
+  :attr:`ROWS` moving with them, and ``ids`` (N,) keeps each row's permanent particle id, so
+  that :meth:`original_order` gives outputs in the scene's order;
 - :meth:`state` / :meth:`restore` for checkpoints: everything a step reads, named by
   :attr:`STATE` (dotted names reach into components such as the constraint solver), so that
   a restart continues bit for bit.  :attr:`SCRATCH` names the array attributes a step
@@ -23,7 +27,12 @@ import abc
 
 import numpy as np
 
+from consph.registry import Registry
 from consph.schemes import timestep
+
+# row orderings applied at neighbour rebuilds: f(x, box, cell_size, n0) -> permutation or None
+ORDERINGS = Registry("order", {"scene": "consph.sph.neighbours:keep_order",
+                               "cell": "consph.sph.neighbours:cell_order"})
 
 
 class Scheme(abc.ABC):
@@ -33,6 +42,7 @@ class Scheme(abc.ABC):
     STATE = ()             # attributes a step reads: checkpointed and restored exactly
     SCRATCH = ()           # array attributes that are not state (overwritten before read, or scene constants)
     RECORD_COLUMNS = ()    # columns of record()
+    ROWS = ()              # per-row arrays (leading dimension N, nf or nc; fluid first) moved by a re-sort
 
     @classmethod
     @abc.abstractmethod
@@ -66,6 +76,37 @@ class Scheme(abc.ABC):
     def record(self):
         """The last step's record (column -> value, :attr:`RECORD_COLUMNS`), or None."""
         return None
+
+    # ------------------------------------------------------------------ row order
+    def init_rows(self, n, order):
+        """Permanent ids 0 .. n-1 of the rows and the ``order`` (:data:`ORDERINGS` name) of rebuilds."""
+        self.ids = np.arange(n)
+        self.order = ORDERINGS[order]
+
+    def neighbour_lists(self):
+        """The neighbour lists at the current positions; at a rebuild the rows are first sorted by the
+        scheme's order (fluid and walls each by cell: neighbours close in memory)."""
+        nb = self.neighbours
+        due = nb.due(self.x)
+        if due:
+            perm = self.order(self.x, self.scene.box, nb.radius + nb.skin, self.nf)
+            if perm is not None:
+                self.reorder(perm)
+        return nb.update(self.x, due=due)
+
+    def reorder(self, perm):
+        """Row r of every :attr:`ROWS` array and of ``ids`` becomes old row ``perm[r]``, in place (other
+        objects keep their references); ``perm`` maps 0 .. k-1 onto itself for k = nf, nc and N."""
+        for name in self.ROWS + ("ids",):
+            owner, attr = self._owner(name)
+            a = getattr(owner, attr)
+            a[...] = a[perm[:a.shape[0]]]
+
+    def original_order(self, a):
+        """``a`` (N, ...) with its rows in the scene's particle order (row ``ids[r]`` is row r)."""
+        out = np.empty_like(a)
+        out[self.ids] = a
+        return out
 
     # ------------------------------------------------------------------ checkpoints
     def _owner(self, name):

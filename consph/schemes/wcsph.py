@@ -20,7 +20,7 @@ import numpy as np
 
 from consph.errors import check_range
 from consph.schemes import timestep
-from consph.schemes.base import Scheme
+from consph.schemes.base import ORDERINGS, Scheme
 from consph.schemes.diagnostics import check_state
 from consph.schemes.integrate import correct, max_norm, predict
 from consph.sph.boundaries import extrapolate_walls
@@ -40,6 +40,7 @@ class WCSPHParams:
     dt : forced time step (s) or None (adaptive, min of the limits of consph.schemes.timestep)
     rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
     skin : Verlet skin as a fraction of the kernel support, >= 0
+    order : row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS)
     """
     c0: float
     gamma: float = 7.0
@@ -47,6 +48,7 @@ class WCSPHParams:
     dt: float | None = None
     rho_err_bound: float = 0.1
     skin: float = 0.2
+    order: str = "scene"
 
     def __post_init__(self):
         Tait(1.0, self.c0, self.gamma)
@@ -55,26 +57,32 @@ class WCSPHParams:
             check_range("dt", self.dt, 0.0, lo_open=True)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         check_range("skin", self.skin, 0.0, 1.0)
+        ORDERINGS.check(self.order)
 
 
 class WCSPH(Scheme):
     """The integrator; owns the state (``x, v, rho, p``) of a :class:`~consph.sph.scene.Scene`."""
 
     name = "wcsph"
-    STATE = ("x", "v", "rho", "p", "f", "drho", "vg", "t", "n_steps")
-    SCRATCH = ("m", "kind", "eos", "_f_new", "_drho_new", "_dr", "_dv", "_drs")
+    STATE = ("x", "v", "rho", "p", "f", "drho", "vg", "m", "kind", "ids", "t", "n_steps")
+    SCRATCH = ("eos", "_f_new", "_drho_new", "_dr", "_dv", "_drs")
+    ROWS = ("x", "v", "rho", "p", "f", "drho", "vg", "m", "kind")
 
     @classmethod
     def from_case(cls, scene, p):
         """c0 = c0_factor u_ref (case parameters ``p``, consph.cases.base.CaseParams)."""
-        return cls(scene, WCSPHParams(c0=p.c0_factor * scene.u_ref, cfl=p.cfl, dt=p.dt, rho_err_bound=p.rho_err_bound))
+        kw = dict(c0=p.c0_factor * scene.u_ref, cfl=p.cfl, dt=p.dt, rho_err_bound=p.rho_err_bound, order=p.order)
+        if p.skin is not None:
+            kw["skin"] = p.skin
+        return cls(scene, WCSPHParams(**kw))
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
         pa = scene.particles
         self.x = scene.wrapped(pa.x)
-        self.v, self.rho, self.p, self.m, self.kind = pa.v.copy(), pa.rho.copy(), pa.p.copy(), pa.m.copy(), pa.kind
+        self.v, self.rho, self.p, self.m, self.kind = pa.v.copy(), pa.rho.copy(), pa.p.copy(), pa.m.copy(), pa.kind.copy()
         self.nf = nf = pa.n_fluid
+        self.init_rows(pa.n, params.order)
         self.t, self.n_steps = 0.0, 0
         self.space = scene.pair_space()
         # wall rows sum over fluid neighbours only (Adami et al. 2012): no wall-wall pairs are listed
@@ -97,7 +105,7 @@ class WCSPH(Scheme):
 
     def rates(self, f, drho):
         """Seed steps 2-3: EOS, wall extrapolation, RATES at the current state, into f, drho."""
-        nl = self.neighbours.update(self.x)
+        nl = self.neighbour_lists()
         pressure_from_density(self.rho, self.nf, self.eos, self.p)
         if self.walls:
             extrapolate_walls(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p,
@@ -144,4 +152,5 @@ class WCSPH(Scheme):
         return {"c0": self.params.c0, "gamma": self.params.gamma, "cfl": self.params.cfl, "dt": self.params.dt,
                 "rho_err_bound": self.params.rho_err_bound, "h": self.scene.h, "dx": self.scene.dx,
                 "rho0": self.scene.rho0, "kernel": self.scene.kernel.name, "skin": self.params.skin,
+                "order": self.params.order,
                 "terms": [type(t).__name__ for t in self.scene.terms]}

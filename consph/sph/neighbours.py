@@ -104,14 +104,12 @@ class Box:
 
 
 @njit(cache=True)
-def _grid(x, lo, length, periodic, cell_size):
+def _cells(x, lo, length, periodic, cell_size):
+    """Cells per axis (dim,) of at least ``cell_size``, and the row-major cell of every particle (N,)."""
     dim = x.shape[1]
     nc = np.ones(dim, dtype=np.int64)
     for a in range(dim):
         nc[a] = max(1, int(length[a] / cell_size))
-    ncell = 1
-    for a in range(dim):
-        ncell *= nc[a]
     n = x.shape[0]
     cell_of = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -124,6 +122,17 @@ def _grid(x, lo, length, periodic, cell_size):
             k = min(max(k, 0), nc[a] - 1)
             c = c * nc[a] + k
         cell_of[i] = c
+    return nc, cell_of
+
+
+@njit(cache=True)
+def _grid(x, lo, length, periodic, cell_size):
+    dim = x.shape[1]
+    nc, cell_of = _cells(x, lo, length, periodic, cell_size)
+    ncell = 1
+    for a in range(dim):
+        ncell *= nc[a]
+    n = x.shape[0]
     # counting sort: particles of cell c are order[start[c]:start[c + 1]]
     start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
@@ -282,6 +291,22 @@ def build(x, box, cutoff, cell_size=None, partial_from=None):
     return nl
 
 
+def keep_order(x, box, cell_size, n0=None):
+    """No re-sort (the ordering ``scene``): None."""
+    return None
+
+
+def cell_order(x, box, cell_size, n0=None):
+    """A permutation (N,) that sorts rows 0 .. n0-1 and n0 .. N-1 each by cell (row-major cells of at
+    least ``cell_size``, m), keeping the order within a cell: ``x[perm]`` lists neighbours close in
+    memory, and the two blocks stay where they were."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n = x.shape[0]
+    n0 = n if n0 is None else int(n0)
+    _, cell_of = _cells(x, box.lo, box.length, box.periodic, float(cell_size))
+    return np.concatenate([np.argsort(cell_of[:n0], kind="stable"), n0 + np.argsort(cell_of[n0:], kind="stable")])
+
+
 def refresh(nl, x, box):
     """Recompute ``nl.rij`` and ``nl.dist`` in place for new positions ``x``."""
     nl._stale = None
@@ -326,11 +351,15 @@ class VerletList:
         self._x0 = None
         self.n_builds = 0
 
-    def update(self, x):
-        """Lists valid for positions ``x``: rebuilt if needed, else refreshed."""
-        limit = (0.5 * self.skin) ** 2
-        if (self.nl is None or self._x0.shape != x.shape or self.skin == 0.0
-                or _max_disp2(x, self._x0, self.box.length, self.box.periodic) > limit):
+    def due(self, x):
+        """Whether :meth:`update` with positions ``x`` rebuilds the lists."""
+        return (self.nl is None or self._x0.shape != x.shape or self.skin == 0.0
+                or _max_disp2(x, self._x0, self.box.length, self.box.periodic) > (0.5 * self.skin) ** 2)
+
+    def update(self, x, due=None):
+        """Lists valid for positions ``x``: rebuilt if needed (``due``, when the caller asked already),
+        else refreshed."""
+        if self.due(x) if due is None else due:
             self.nl = None                # the old lists go before the new ones are built: half the peak
             self.nl = build(x, self.box, self.radius + self.skin, partial_from=self.partial_from)
             self._x0 = x.copy()

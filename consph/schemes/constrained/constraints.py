@@ -73,7 +73,8 @@ def reference_density(scene, nl, m):
     Fully periodic scenes without walls: the mean initial summation density of the
     fluid.  Otherwise the summation density of the fluid particle whose kernel
     support is full (no missing neighbours) and lies farthest from the fluid's
-    bounding-box boundary, i.e. an interior particle of the initial lattice.
+    bounding-box boundary, i.e. an interior particle of the initial lattice (of several, the
+    lexicographically smallest position: the same particle in any row order).
     """
     nf = scene.particles.n_fluid
     rho = density(nf, scene.kernel, scene.h, nl, m, scene.dim)
@@ -87,7 +88,9 @@ def reference_density(scene, nl, m):
         depth = np.minimum(depth, np.minimum(x[:, a] - x[:, a].min(), x[:, a].max() - x[:, a]))
     if not np.all(np.isfinite(depth)):
         return float(np.mean(rho))
-    return float(rho[int(np.argmax(depth))])
+    best = np.nonzero(depth == depth.max())[0]
+    # ties: the lexicographically smallest position (the first in lattice order), whatever the row order
+    return float(rho[best[np.lexsort(x[best].T[::-1])[0]]])
 
 
 @njit(cache=True, parallel=True)

@@ -74,8 +74,10 @@ class Constrained(Scheme):
     """
 
     name = "constrained"
-    STATE = ("x", "v", "rho", "p", "f", "lam", "vg", "t", "n_steps") + tuple("solver." + n for n in ConstraintSolver.STATE)
-    SCRATCH = ("m", "kind", "_f_new", "_drho", "_tmp")
+    STATE = (("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind", "ids", "t", "n_steps")
+             + tuple("solver." + n for n in ConstraintSolver.STATE))
+    SCRATCH = ("_f_new", "_drho", "_tmp")
+    ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
     RECORD_COLUMNS = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
                       "active", "solve_s")
 
@@ -85,15 +87,18 @@ class Constrained(Scheme):
         c0_factor u_ref, as WCSPH's sound speed."""
         kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref,
                   max_iter=p.max_iter, velocity=p.velocity, qp_solver=p.qp_solver, precond=p.precond,
-                  compliance=p.compliance, proximal=p.proximal, solver=p.solver)
+                  compliance=p.compliance, proximal=p.proximal, solver=p.solver, order=p.order)
+        if p.skin is not None:
+            kw["skin"] = p.skin
         return cls(scene, ConstrainedParams(**kw))
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
         pa = scene.particles
         self.x = scene.wrapped(pa.x)
-        self.v, self.p, self.m, self.kind = pa.v.copy(), pa.p.copy(), pa.m.copy(), pa.kind
+        self.v, self.p, self.m, self.kind = pa.v.copy(), pa.p.copy(), pa.m.copy(), pa.kind.copy()
         self.nf = nf = pa.n_fluid
+        self.init_rows(pa.n, params.order)
         self.t, self.n_steps = 0.0, 0
         self.space = scene.pair_space()
         has_fs = scene.has(FreeSurface)
@@ -155,12 +160,18 @@ class Constrained(Scheme):
 
     def rates(self, f):
         """RATES at the current state with the constraint force of the current lam, into f."""
-        nl = self.neighbours.update(self.x)
+        nl = self.neighbour_lists()
         if self.walls:
             extrapolate_walls(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p, None, None,
                               self.vg, pressure=False)
         fluid_rates(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.vg, self.rho, self.p, self.m,
                     self.terms, f, self._drho)
+
+    def reorder(self, perm):
+        """Scheme.reorder, and the AMG hierarchy (built for the old row order) rebuilt at its next use."""
+        super().reorder(perm)
+        if self.solver.amg is not None:
+            self.solver.amg.stale = True
 
     # ------------------------------------------------------------------ time step
     def dt_limits(self):
@@ -211,7 +222,7 @@ class Constrained(Scheme):
         """Scheme parameters resolved for this scene, for metrics.json."""
         prm = self.params
         return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
-                "kernel": self.scene.kernel.name, "skin": prm.skin, "cfl": prm.cfl, "dt": prm.dt, "tol": prm.tol,
+                "kernel": self.scene.kernel.name, "skin": prm.skin, "order": prm.order, "cfl": prm.cfl, "dt": prm.dt, "tol": prm.tol,
                 "max_iter": prm.max_iter, "cg_max_iter": prm.cg_max_iter, "rho_err_bound": prm.rho_err_bound,
                 "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal,
                 "precond": prm.precond, "qp_solver": prm.qp_solver, "qp_solver_resolved": self.solver.qp.name,

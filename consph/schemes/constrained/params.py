@@ -7,6 +7,7 @@ metrics.json.  The figures behind each default are in docs/decisions.md.
 import dataclasses
 from dataclasses import dataclass, field
 
+from consph.schemes.base import ORDERINGS
 from consph.errors import ParameterError, check_integer, check_range
 from consph.registry import Registry
 
@@ -100,6 +101,7 @@ class ConstrainedParams:
     cg_max_iter : inner CG / MPRGP iteration limit, 1 .. 10^6
     rho_err_bound : stop when max |rho/rho0 - 1| exceeds it, (0, 1]
     skin : Verlet skin as a fraction of the kernel support, [0, 1]
+    order : row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS)
     velocity : a name of VELOCITY_MODES: "rattle" (projection, default) or "seed" (the seed's kick only)
     unilateral : None (auto: True iff the scene has FreeSurface), True (only with FreeSurface) or
         False (only without)
@@ -124,6 +126,7 @@ class ConstrainedParams:
     cg_max_iter: int = 5000
     rho_err_bound: float = 0.1
     skin: float = 0.3
+    order: str = "scene"
     velocity: str = "rattle"
     unilateral: bool | None = None
     qp_solver: str = "auto"
@@ -144,6 +147,7 @@ class ConstrainedParams:
         check_integer("cg_max_iter", self.cg_max_iter, 1, 10 ** 6)
         check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         check_range("skin", self.skin, 0.0, 1.0)
+        ORDERINGS.check(self.order)
         if self.surface_deficit is not None:
             check_range("surface_deficit", self.surface_deficit, 0.0, 1.0, lo_open=True)
         VELOCITY_MODES.check(self.velocity)

@@ -188,6 +188,7 @@ class ConstraintSolver:
     """
 
     STATE = ("dlam_prev", "mprgp_cache", "power", "lo", "stats", "last")
+    ROWS = ("dlam_prev", "power", "lo")          # per constraint row: move with a re-sort of the rows
     SCRATCH = ("dr", "dlam", "tmp", "m", "x")   # m, x: the integrator's masses and positions (references)
 
     def __init__(self, scene, nf, nc, m, rho0, unilateral, project, params):
