@@ -265,7 +265,9 @@ def build(x, box, cutoff, cell_size=None, partial_from=None):
 
     Positions on periodic axes may be any image; non-periodic axes clamp particles
     outside [lo, hi) into the edge cells (the caller checks the domain);
-    ``cell_size`` >= cutoff sets the grid spacing; rows from ``partial_from`` on list
+    ``cell_size`` >= cutoff sets the grid spacing, widened where the grid would have
+    more than 2 N cells (its arrays cost 80 B per cell: a 1e-3 dx overlap check on a
+    million particles otherwise allocates 1.4 GB); rows from ``partial_from`` on list
     only columns below it (None: every row lists every column).
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
@@ -274,6 +276,7 @@ def build(x, box, cutoff, cell_size=None, partial_from=None):
     _check_inputs(x, box, cutoff, cell_size)
     n = x.shape[0]
     n0 = n if partial_from is None else int(check_range("partial_from", partial_from, 0, n))
+    cell_size = max(cell_size, float(np.prod(box.length) / max(2 * n, 1)) ** (1.0 / box.dim))
     cell_of, start, order, adj = _grid(x, box.lo, box.length, box.periodic, cell_size)
     counts = np.empty(n, dtype=np.int64)
     c2 = cutoff * cutoff
