@@ -32,7 +32,7 @@ from consph.errors import ParameterError, RunFailed
 from consph.run import cli
 from consph.schemes import SCHEMES
 from consph.schemes.base import ORDERINGS
-from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
+from consph.schemes.constrained.params import FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
 from consph.sph.kernels import KERNELS
 from consph.sph.terms import DIFFUSION_FORMS, SHIFTING_SCALES, VISCOSITY_FORMS
 
@@ -41,7 +41,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 # `one of:` lists of parameters and options and the registry each must equal
 REGISTRIES = {"kernel": KERNELS, "viscosity": VISCOSITY_FORMS, "diffusion": DIFFUSION_FORMS,
               "velocity": VELOCITY_MODES, "qp_solver": QP_SOLVERS, "precond": PRECONDITIONERS,
-              "shifting_scale": SHIFTING_SCALES, "CASE": CASES, "--scheme": SCHEMES,
+              "shifting_scale": SHIFTING_SCALES, "CASE": CASES, "--scheme": SCHEMES, "formulation": FORMULATIONS,
               "order": ORDERINGS}
 # a parameter whose range its class does not check itself says so in its meaning
 DEFERRED_SCHEME = "checked when the constrained scheme is built"

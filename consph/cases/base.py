@@ -4,7 +4,7 @@ from dataclasses import dataclass, field, fields
 
 from consph.errors import ParameterError, check_integer, check_range
 from consph.schemes.base import ORDERINGS
-from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
+from consph.schemes.constrained.params import FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
 from consph.sph.kernels import get_kernel
 from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
                               Gravity, Shifting, Viscosity, Walls)
@@ -24,7 +24,7 @@ class CaseParams:
     rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
     skin: Verlet skin, fraction of the kernel support (None: the scheme's default)
     order: row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS: scene, cell)
-    max_iter, velocity, qp_solver, precond, compliance, proximal: constrained scheme
+    max_iter, velocity, qp_solver, precond, compliance, proximal, formulation, stab_eps: constrained scheme
         (consph.schemes.constrained.params.ConstrainedParams validates them)
     solver: the constrained scheme's solver tuning (consph.schemes.constrained.params.SolverParams);
         each of its fields is a ``--set`` name of its own (``--set drift_gain=0.5``)
@@ -52,6 +52,8 @@ class CaseParams:
     precond: str = "auto"
     compliance: float = 1e-6
     proximal: float = 3e-4
+    formulation: str = "projection"
+    stab_eps: float = 0.5
     solver: SolverParams = field(default_factory=SolverParams)
 
     def __post_init__(self):
@@ -82,6 +84,8 @@ class CaseParams:
         VELOCITY_MODES.check(self.velocity)
         QP_SOLVERS.check(self.qp_solver)
         PRECONDITIONERS.check(self.precond)
+        FORMULATIONS.check(self.formulation)
+        check_range("stab_eps", self.stab_eps, 0.0, 1.0, lo_open=True)
 
     @classmethod
     def set_names(cls):

@@ -87,7 +87,8 @@ class Constrained(Scheme):
         c0_factor u_ref, as WCSPH's sound speed."""
         kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref,
                   max_iter=p.max_iter, velocity=p.velocity, qp_solver=p.qp_solver, precond=p.precond,
-                  compliance=p.compliance, proximal=p.proximal, solver=p.solver, order=p.order)
+                  compliance=p.compliance, proximal=p.proximal, solver=p.solver, order=p.order,
+                  formulation=p.formulation, stab_eps=p.stab_eps)
         if p.skin is not None:
             kw["skin"] = p.skin
         return cls(scene, ConstrainedParams(**kw))
@@ -225,6 +226,7 @@ class Constrained(Scheme):
                 "kernel": self.scene.kernel.name, "skin": prm.skin, "order": prm.order, "cfl": prm.cfl, "dt": prm.dt, "tol": prm.tol,
                 "max_iter": prm.max_iter, "cg_max_iter": prm.cg_max_iter, "rho_err_bound": prm.rho_err_bound,
                 "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal,
+                "formulation": prm.formulation, "stab_eps": prm.stab_eps,
                 "precond": prm.precond, "qp_solver": prm.qp_solver, "qp_solver_resolved": self.solver.qp.name,
                 "warm_start": prm.warm_start, "surface_deficit": prm.surface_deficit,
                 "unilateral": self.unilateral, "periodic_projection": self.project,

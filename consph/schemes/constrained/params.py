@@ -22,6 +22,12 @@ QP_SOLVERS = Registry("qp_solver", {
     "osqp": "consph.schemes.constrained.solver:OSQPQP",
     "mprgp": "consph.schemes.constrained.solver:MPRGPQP",
 })
+# how the multipliers are found (issue 15): descriptions; consph.schemes.constrained.solver reads the name
+FORMULATIONS = Registry("formulation", {
+    "projection": "position projection, then the velocity projection with A = (dt^2/2) J M^-1 J^T",
+    "stabilised": "the velocity projection with A + stab_eps (c L - A), L the compact Laplacian (Rhie-Chow idea)",
+})
+
 PRECONDITIONERS = Registry("precond", {
     "auto": "consph.schemes.constrained.solver:AutoPrecond",
     "jacobi": "consph.schemes.constrained.solver:JacobiPrecond",
@@ -117,6 +123,8 @@ class ConstrainedParams:
         carries the numerical viscosity nu = alpha c h / (2 (d + 2)) of WCSPH (Monaghan 1992, Eq. 4.2)
     surface_deficit : None (default: with a free surface every row is unilateral) or (0, 1]: a fluid
         row is unilateral only where sigma < -surface_deficit, an equality inside the fluid
+    formulation : a name of FORMULATIONS: "projection" (default) or "stabilised"
+    stab_eps : (0, 1], the weight of the compact Laplacian in the stabilised velocity solve (1: c L alone)
     solver : SolverParams
     """
     cfl: float = 0.25
@@ -136,6 +144,8 @@ class ConstrainedParams:
     proximal: float = 3e-4
     precond: str = "auto"
     av_speed: float | None = None
+    formulation: str = "projection"
+    stab_eps: float = 0.5
     solver: SolverParams = field(default_factory=SolverParams)
 
     def __post_init__(self):
@@ -161,6 +171,11 @@ class ConstrainedParams:
                                  "regularisation: constraint rows without moving neighbours have a zero diagonal)")
         if self.av_speed is not None:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)
+        FORMULATIONS.check(self.formulation)
+        check_range("stab_eps", self.stab_eps, 0.0, 1.0, lo_open=True)
+        if self.formulation == "stabilised" and self.velocity != "rattle":
+            raise ParameterError("formulation", self.formulation, "projection with velocity = seed (stabilised "
+                                 "acts on the velocity projection)")
         PRECONDITIONERS.check(self.precond)
         if self.precond == "amg":
             from consph.schemes.constrained.precond import require_pyamg

@@ -234,11 +234,12 @@ class ConstraintSolver:
             return float(np.abs(sigma - sigma.mean()).max())
         return float(np.abs(sigma).max())
 
-    def operator(self, nl, coef, eps_rel):
-        """A = coef J M^-1 J^T + eps I at the lists ``nl`` (consph.schemes.constrained.solvers.Operator)."""
+    def operator(self, nl, coef, eps_rel, stab=0.0):
+        """A = coef J M^-1 J^T + eps I at the lists ``nl`` (consph.schemes.constrained.solvers.Operator);
+        ``stab`` > 0: A + stab (c L - A) + eps I."""
         s = self.scene
         return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project, nc=self.nc,
-                        eps_rel=eps_rel)
+                        eps_rel=eps_rel, stab=stab)
 
     def _qp(self, op, r, x0, tol):
         """Bound-constrained QP min 1/2 x A x - s x, x >= lo, s = r + A x0, from x0: (x - x0, iterations).
@@ -346,15 +347,17 @@ class ConstraintSolver:
         jv = np.empty(nc)
         # compliance eps_c on the total (Bodin et al. 2012, Sec. 4), proximal eps_p on the increment (Rockafellar 1976)
         eps_rel = prm.compliance + prm.proximal
+        # the stabilised formulation: A + stab_eps (c L - A), the compact Laplacian's stiffness on A's near-null band
+        stab = prm.stab_eps if prm.formulation == "stabilised" else 0.0
         if self.unilateral:
-            op = self.operator(nl, coef, eps_rel)
+            op = self.operator(nl, coef, eps_rel, stab)
             j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, v, jv)      # J v from the pair gradients
         else:
             j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
                 self.m, self.rho0, v, jv)
             if 0.5 * dt * np.abs(jv).max() <= sp.vel_fraction * prm.tol:
                 return 0                               # already divergence-free to tolerance: no operator
-            op = self.operator(nl, coef, eps_rel)
+            op = self.operator(nl, coef, eps_rel, stab)
         rhs = 0.5 * dt * jv
         eps_c = op.eps * prm.compliance / eps_rel if op.eps > 0.0 else 0.0
         if self.unilateral:

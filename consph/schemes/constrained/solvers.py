@@ -66,7 +66,8 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from consph.schemes.constrained.constraints import diag_from_pairs, j_pairs, minv_jt_pairs, pair_gradients
+from consph.schemes.constrained.constraints import (compact_laplacian, diag_from_pairs, j_pairs, minv_jt_pairs,
+                                                    pair_gradients)
 from consph.schemes.constrained.schwarz import _apply as _schwarz_apply
 
 
@@ -86,7 +87,7 @@ class Operator:
     project : bool   remove the mean (fully periodic scenes)
     """
 
-    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=1e-6):
+    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=1e-6, stab=0.0):
         self.nmove = nf
         nf = nf if nc is None else nc
         self.nf, self.kid, self.h, self.support, self.dim = nf, kernel.kid, h, kernel.support, dim
@@ -96,11 +97,21 @@ class Operator:
         d = np.empty(nf)
         diag_from_pairs(nf, self.nmove, self.gptr, self.gidx, self.gvec, m, coef, d)
         self.eps = eps_rel * float(np.mean(d))
+        self.stab = stab
+        self.lap = None
+        if stab > 0.0:
+            # A + stab (c L - A), c = coef / m: c L matches A at small k (module docstring, 'Stabilised operator')
+            lptr, lidx, lw = compact_laplacian(nf, kernel, h, nl, m, rho0, dim)
+            lw *= stab * coef / float(np.mean(m[:nf]))
+            ldiag = np.bincount(np.repeat(np.arange(nf), np.diff(lptr)), weights=lw, minlength=nf)
+            d = (1.0 - stab) * d + ldiag
+            self.lap = (lptr, lidx, lw, np.array([1.0 - stab]))
         self.diag = d + self.eps
         self._tmp = np.empty((self.nmove, dim))
 
     def args(self):
-        return (self.nf, self.nmove, self.gptr, self.gidx, self.gvec, self.m, self.coef, self.eps, self.project)
+        return (self.nf, self.nmove, self.gptr, self.gidx, self.gvec, self.m, self.coef, self.eps, self.lap,
+                self.project)
 
     def matvec(self, x):
         out = np.empty(self.nf)
@@ -110,7 +121,12 @@ class Operator:
     def explicit(self, J):
         """The sparse matrix coef J M^-1 J^T + eps I (CSC), for OSQP and dense oracles."""
         minv = np.repeat(1.0 / self.m[:self.nmove], self.dim)
-        A = self.coef * (J @ sp.diags(minv) @ J.T) + self.eps * sp.identity(self.nf)
+        A = self.coef * (J @ sp.diags(minv) @ J.T)
+        if self.lap is not None:
+            lptr, lidx, lw, keep = self.lap
+            W = sp.csr_matrix((lw, lidx, lptr), shape=(self.nf, self.nf))
+            A = keep[0] * A + sp.diags(np.asarray(W.sum(axis=1)).ravel()) - W
+        A = A + self.eps * sp.identity(self.nf)
         if self.project:
             raise NotImplementedError("explicit A is for unilateral (non-periodic) problems")
         return sp.csc_matrix(A)
@@ -127,12 +143,21 @@ def _remove_mean(x):
 
 
 @njit(cache=True)
-def _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, project, x, tmp, out):
-    """out = coef J M^-1 J^T x + eps x (mean removed if ``project``), from the pair gradients."""
+def _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, project, x, tmp, out):
+    """out = coef J M^-1 J^T x + eps x (mean removed if ``project``), from the pair gradients; with ``lap`` =
+    (lptr, lidx, lw, keep) the stabilised keep coef J M^-1 J^T x + sum_k lw_jk (x_j - x_k) + eps x."""
     minv_jt_pairs(nmove, nf, gptr, gidx, gvec, m, x, tmp)
     j_pairs(nf, nmove, gptr, gidx, gvec, m, tmp, out)
-    for j in range(nf):
-        out[j] = coef * out[j] + eps * x[j]
+    if lap is None:
+        for j in range(nf):
+            out[j] = coef * out[j] + eps * x[j]
+    else:
+        lptr, lidx, lw, keep = lap
+        for j in range(nf):
+            s = 0.0
+            for q in range(lptr[j], lptr[j + 1]):
+                s += lw[q] * (x[j] - x[lidx[q]])
+            out[j] = keep[0] * coef * out[j] + s + eps * x[j]
     if project:
         _remove_mean(out)
 
@@ -164,7 +189,7 @@ def _precondition(r, diag, sw, z):
 
 
 @njit(cache=True)
-def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
+def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, project,
          b, x, diag, tol, maxit, sw):
     """PCG on A x = b in place on ``x`` (Jacobi, or Schwarz ``sw``); returns (iterations, max |b - A x|)."""
     tmp = np.empty((nmove, gvec.shape[1]))
@@ -176,7 +201,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
         _remove_mean(b)
         _remove_mean(x)
     if _amax(x) > 0.0:
-        _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, project, x, tmp, Ap)
+        _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, project, x, tmp, Ap)
         for j in range(nf):
             r[j] = b[j] - Ap[j]
     else:                                   # cold start: r = b, no product
@@ -193,7 +218,7 @@ def _pcg(nf, nmove, gptr, gidx, gvec, m, coef, eps, project,
     rz = _dot(r, z)
     it = 0
     while it < maxit:
-        _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, project, p, tmp, Ap)
+        _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, project, p, tmp, Ap)
         pAp = _dot(p, Ap)
         if pAp <= 0.0:
             break
@@ -231,27 +256,27 @@ def cg(op, b, x, tol, maxit, schwarz=None):
 # ---------------------------------------------------------------------------------------
 
 @njit(cache=True)
-def _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, sy, tmp, out):
+def _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, y, sy, tmp, out):
     """out = S A S y (S = D^{-1/2})."""
     for j in range(nf):
         sy[j] = S[j] * y[j]
-    _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, False, sy, tmp, out)
+    _matvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, False, sy, tmp, out)
     for j in range(nf):
         out[j] *= S[j]
 
 
 @njit(cache=True)
-def _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
+def _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, y, ly, bt,
               sy, tmp, g, p):
     """g = A~ y - b~ and p = its free part (zero where y sits on its bound ly)."""
-    _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, sy, tmp, g)
+    _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, y, sy, tmp, g)
     for j in range(nf):
         g[j] -= bt[j]
         p[j] = g[j] if y[j] > ly[j] else 0.0
 
 
 @njit(cache=True)
-def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
+def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap,
            s, x, diag, tol, maxit, gamma_p, lmax_hint, lo, pw, npow, prop_max, abar0):
     """MPRGP (Dostal & Schoberl 2005, Alg. 3.1) for min 1/2 x^T A x - s^T x, x >= 0, in place on x.
 
@@ -291,7 +316,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         nrm = np.sqrt(_dot(p, p))
         for j in range(nf):
             p[j] /= nrm
-        _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, p, sy, tmp, Ap)
+        _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, p, sy, tmp, Ap)
         lmax = max(lmax, np.sqrt(_dot(Ap, Ap)))
         for j in range(nf):
             p[j] = Ap[j]
@@ -314,7 +339,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
             g[j] = -bt[j]
             p[j] = g[j] if y[j] > ly[j] else 0.0
     else:
-        _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y, ly, bt,
+        _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, y, ly, bt,
                   sy, tmp, g, p)
         nmv += 1
     res = 0.0
@@ -341,7 +366,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
         # proportional iterate (Dostal's test, 2-norms), unless the bound rows hold the max-norm stopping
         # criterion (rb > prop_max rf, rb > tol): then release them first (``proportion_max``)
         if bb <= gamma_p * gamma_p * pt and (prop_max <= 0.0 or rb <= prop_max * rf or rb <= tol):
-            _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, p, sy, tmp, Ap)
+            _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, p, sy, tmp, Ap)
             nmv += 1
             pAp = _dot(p, Ap)
             if pAp <= 0.0:
@@ -373,7 +398,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
                     gsave[j] = g[j]
                 for j in range(nf):
                     y[j] = max(y[j] - abar * (g[j] if y[j] > ly[j] else 0.0), ly[j])
-                _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, y,
+                _gradient(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, y,
                           ly, bt, sy, tmp, g, p)
                 nmv += 1
                 f1 = 0.0
@@ -390,7 +415,7 @@ def _mprgp(nf, nmove, gptr, gidx, gvec, m, coef, eps,
                         p[j] = g[j] if y[j] > ly[j] else 0.0
         else:
             # proportioning step along the chopped gradient
-            _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, S, beta, sy, tmp, Ap)
+            _smatvec(nf, nmove, gptr, gidx, gvec, m, coef, eps, lap, S, beta, sy, tmp, Ap)
             nmv += 1
             dAd = _dot(beta, Ap)
             if dAd <= 0.0:
