@@ -27,6 +27,7 @@ import time
 import numpy as np
 
 from consph.cases import get_case
+from consph.run import memory
 from consph.errors import ParameterError, RunFailed, check_range
 from consph.run import checkpoint
 from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
@@ -86,6 +87,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     jit = CompileTimer().start()
     try:
         scene = c.scene(params, resolution)
+        memory.check(cls, scene, cls.default_skin() if params.skin is None else params.skin, resolution)
         sim = cls.from_case(scene, params)
     except BaseException:
         jit.stop()

@@ -43,6 +43,12 @@ class Scheme(abc.ABC):
     SCRATCH = ()           # array attributes that are not state (overwritten before read, or scene constants)
     RECORD_COLUMNS = ()    # columns of record()
     ROWS = ()              # per-row arrays (leading dimension N, nf or nc; fluid first) moved by a re-sort
+    MEMORY = (450.0, 8.0)  # estimated bytes per particle and per neighbour-list entry (consph.run.memory)
+
+    @classmethod
+    def default_skin(cls):
+        """The Verlet skin (fraction of the support) of the scheme's parameters by default."""
+        return 0.2
 
     @classmethod
     @abc.abstractmethod

@@ -67,6 +67,11 @@ class WCSPH(Scheme):
     STATE = ("x", "v", "rho", "p", "f", "drho", "vg", "m", "kind", "ids", "t", "n_steps")
     SCRATCH = ("eos", "_f_new", "_drho_new", "_dr", "_dv", "_drs")
     ROWS = ("x", "v", "rho", "p", "f", "drho", "vg", "m", "kind")
+    MEMORY = (450.0, 4.0)      # int32 lists only (measured at 1e6: benchmarks/README.md, 'A million particles')
+
+    @classmethod
+    def default_skin(cls):
+        return WCSPHParams.skin
 
     @classmethod
     def from_case(cls, scene, p):

@@ -14,11 +14,12 @@ Example (a 2D column in a box, in the README)::
                 h_factor=1.3, kernel="cubic_spline", u_ref=2.0)
 """
 from collections import namedtuple
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from consph.errors import ParameterError, check_range
+from consph.errors import ParameterError, check_integer, check_range
 from consph.sph.kernels import Kernel, get_kernel
 from consph.sph.neighbours import Box, build
 from consph.sph.particles import FLUID, WALL, Particles, lattice, polyline_layers
@@ -148,40 +149,100 @@ class SceneBuilder:
         self.dim = int(check_range("dim", dim, 1, 3))
         self.dx = float(check_range("dx", dx, 0.0, lo_open=True))
         self.rho0 = float(check_range("rho0", rho0, 0.0, lo_open=True))
-        self._x, self._kind, self._v = [], [], []
+        self._parts = []          # (x (n, dim), or a function of the wall layers giving it; kind; v)
+
+    @staticmethod
+    def wall_layers(kernel, h_factor):
+        """Wall layers that fill the kernel support behind a wall: ceil(support h / dx) (Adami et al. 2012)."""
+        return math.ceil(get_kernel(kernel).support * h_factor - 1e-9)
 
     def add_particles(self, x, kind=FLUID, v=None):
         """Particles at positions ``x`` (n, dim) of one kind, with velocity v."""
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        self._x.append(x)
-        self._kind.append(np.full(len(x), kind, dtype=np.int8))
-        self._v.append(np.zeros_like(x) if v is None else np.broadcast_to(np.asarray(v, float), x.shape))
+        self._parts.append((x, kind, v))
+        return self
+
+    def _add_walls(self, make, layers, kind, v):
+        """Wall particles ``make(layers)``; layers None: :meth:`wall_layers` of the kernel given to build()."""
+        if layers is not None:
+            check_integer("layers", layers, 1, None)
+            return self.add_particles(make(layers), kind, v)
+        self._parts.append((make, kind, v))
         return self
 
     def add_block(self, lo, hi, kind=FLUID, v=None):
         """A lattice filling the box [lo, hi)."""
         return self.add_particles(lattice(lo, hi, self.dx), kind, v)
 
-    def add_wall_box(self, lo, hi, layers, kind=WALL, v=None, open_top=True):
-        """Wall layers outside the box [lo, hi): below, beside, and (unless open_top) above."""
+    def add_wall_box(self, lo, hi, layers=None, kind=WALL, v=None, open_top=True):
+        """Wall layers outside the box [lo, hi): below, beside, and (unless open_top) above.
+        ``layers`` None: enough to fill the kernel support (:meth:`wall_layers`, at build())."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        t = layers * self.dx
-        outer_lo, outer_hi = lo - t, hi + t
-        if open_top:
-            outer_hi[-1] = hi[-1]
-        x = lattice(outer_lo, outer_hi, self.dx)
-        inside = np.all((x > lo) & (x < hi), axis=1)
-        return self.add_particles(x[~inside], kind, v)
 
-    def add_wall_polyline(self, points, layers, side=1.0, kind=WALL, v=None):
-        """2D wall layers along a polyline (see consph.sph.particles.polyline_layers)."""
-        return self.add_particles(polyline_layers(points, self.dx, layers, side), kind, v)
+        def make(layers):
+            t = layers * self.dx
+            outer_lo, outer_hi = lo - t, hi + t
+            if open_top:
+                outer_hi[-1] = hi[-1]
+            x = lattice(outer_lo, outer_hi, self.dx)
+            return x[~np.all((x > lo) & (x < hi), axis=1)]
+        return self._add_walls(make, layers, kind, v)
 
-    def build(self, box, periodic, terms, h_factor, kernel, u_ref, name="scene"):
-        """The Scene; ``box`` = (lo, hi), ``h_factor`` = h / dx, ``kernel`` a registry name."""
+    def add_wall_polyline(self, points, layers=None, side=1.0, kind=WALL, v=None):
+        """2D wall layers along a polyline (see consph.sph.particles.polyline_layers); ``layers`` None:
+        enough to fill the kernel support."""
+        return self._add_walls(lambda n: polyline_layers(points, self.dx, n, side), layers, kind, v)
+
+    def build(self, box, periodic, terms, h_factor, kernel, u_ref, name="scene", pressure=None):
+        """The Scene; ``box`` = (lo, hi), ``h_factor`` = h / dx, ``kernel`` a registry name.
+
+        ``u_ref`` (m/s), the flow's reference speed, sets through the cases WCSPH's sound speed
+        c0 = c0_factor u_ref (the API's WCSPHParams takes c0 itself) and, in the constrained scheme,
+        the floor of the flow CFL limit (dt <= cfl h / max(max |v|, u_ref)) and the default speed of its
+        artificial viscosity (10 u_ref, ConstrainedParams.av_speed).  ``pressure``: the initial
+        pressure of the fluid, None (0), "hydrostatic" (:func:`hydrostatic_pressure` under the
+        declared Gravity) or an array (n_fluid,) (Pa).
+        """
         check_range("h_factor", h_factor, 0.5, 3.0)
-        x = np.concatenate(self._x) if self._x else np.zeros((0, self.dim))
-        parts = Particles.from_arrays(x, np.concatenate(self._kind), self.rho0, self.dx,
-                                      np.concatenate(self._v) if self._v else None)
-        return Scene(parts, Box.make(box[0], box[1], periodic), self.dx, h_factor * self.dx,
-                     get_kernel(kernel), self.rho0, float(u_ref), tuple(terms), name)
+        layers = self.wall_layers(kernel, h_factor)
+        xs = [x(layers) if callable(x) else x for x, _, _ in self._parts]
+        x = np.concatenate(xs) if xs else np.zeros((0, self.dim))
+        kind = np.concatenate([np.full(len(a), k, dtype=np.int8) for a, (_, k, _) in zip(xs, self._parts)]) \
+            if xs else np.zeros(0, dtype=np.int8)
+        v = np.concatenate([np.zeros_like(a) if u is None else np.broadcast_to(np.asarray(u, float), a.shape)
+                            for a, (_, _, u) in zip(xs, self._parts)]) if xs else None
+        parts = Particles.from_arrays(x, kind, self.rho0, self.dx, v)
+        scene = Scene(parts, Box.make(box[0], box[1], periodic), self.dx, h_factor * self.dx,
+                      get_kernel(kernel), self.rho0, float(u_ref), tuple(terms), name)
+        nf = parts.n_fluid
+        if isinstance(pressure, str) and pressure == "hydrostatic":
+            parts.p[:nf] = hydrostatic_pressure(scene)
+        elif pressure is not None:
+            p = np.asarray(pressure, dtype=np.float64)
+            if p.shape != (nf,) or not np.all(np.isfinite(p)):
+                raise ParameterError("pressure", p.shape, f"None, 'hydrostatic' or finite values of shape ({nf},)")
+            parts.p[:nf] = p
+        return scene
+
+
+def hydrostatic_pressure(scene):
+    """rho0 |g| (h_s - h) of every fluid particle (n_fluid,) (Pa): h the height against the declared
+    Gravity (one axis), h_s the free surface of its column (columns dx wide across gravity), half a
+    spacing above the column's top particle (Adami et al. 2012, Sec. 4.1, still water)."""
+    g = scene.term(Gravity)
+    if g is None:
+        raise ParameterError("pressure", "hydrostatic", "a scene that declares Gravity")
+    gv = g.vector(scene.dim)
+    axis = int(np.argmax(np.abs(gv)))
+    if np.count_nonzero(gv) != 1:
+        raise ParameterError("pressure", "hydrostatic", "gravity along one axis")
+    pa = scene.particles
+    x = pa.x[:pa.n_fluid]
+    height = -np.sign(gv[axis]) * x[:, axis]
+    across = [a for a in range(scene.dim) if a != axis]
+    cols = np.floor(x[:, across] / scene.dx + 1e-6).astype(np.int64) if across else np.zeros((len(x), 0), np.int64)
+    _, col = np.unique(cols, axis=0, return_inverse=True)
+    col = col.ravel()
+    top = np.full(col.max() + 1 if col.size else 0, -np.inf)
+    np.maximum.at(top, col, height)
+    return scene.rho0 * abs(gv[axis]) * (top[col] + 0.5 * scene.dx - height)

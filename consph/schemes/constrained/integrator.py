@@ -78,6 +78,11 @@ class Constrained(Scheme):
              + tuple("solver." + n for n in ConstraintSolver.STATE))
     SCRATCH = ("_f_new", "_drho", "_tmp")
     ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
+    MEMORY = (450.0, 48.0)     # lists with pair vectors, distances and pair gradients (measured at 1e6)
+
+    @classmethod
+    def default_skin(cls):
+        return ConstrainedParams.skin
     RECORD_COLUMNS = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
                       "active", "solve_s")
 
