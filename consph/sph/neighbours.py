@@ -46,15 +46,22 @@ class NeighbourList:
 
     def __init__(self, offsets, indices, cutoff, dim):
         self.offsets, self.indices, self.cutoff, self.dim = offsets, indices, cutoff, dim
-        self._rij = self._dist = None          # allocated on first access: WCSPH never reads them
+        self._rij = self._dist = None          # allocated on first access: the schemes' loops never read them
         self._stale = None
+        self._follows = None                   # (x, box): the positions the lists were last given
+
+    def geometry(self):
+        """(x (N, dim), box lengths, periodic flags) of the positions the lists follow: what a pair loop
+        needs to compute r_ij itself with :func:`pair_vector` (the same bits as ``rij`` and ``dist``)."""
+        x, box = self._follows
+        return x, box.length, box.periodic
 
     @property
     def nnz(self):
         return self.indices.size
 
     def mark_stale(self, x, box):
-        self._stale = (x, box)
+        self._stale = self._follows = (x, box)
 
     def _fresh(self):
         if self._rij is None:
@@ -313,6 +320,7 @@ def cell_order(x, box, cell_size, n0=None):
 def refresh(nl, x, box):
     """Recompute ``nl.rij`` and ``nl.dist`` in place for new positions ``x``."""
     nl._stale = None
+    nl._follows = (x, box)
     if nl._rij is None:
         nl._rij, nl._dist = np.empty((nl.nnz, nl.dim)), np.empty(nl.nnz)
     _refresh(x, box.length, box.periodic, nl.offsets, nl.indices, nl._rij, nl._dist)

@@ -36,27 +36,30 @@ import numpy as np
 from numba import njit, prange
 
 from consph.sph.kernels import gradient_factor, norm
+from consph.sph.neighbours import pair_vector
 
 def shift(nf, space, nl, x, v, rho, m, A, dt, dr, dv, drho, u_global=-1.0):
     """Shift fluid rows in place; work arrays dr, dv (nf, dim) and drho (nf) get the increments.
 
     ``space``: kernel and domain (consph.sph.scene.Scene.pair_space); ``nl``: the neighbour lists
-    (their pair vectors rij and distances).  u_global < 0: D = A h |v_a| dt (local, Lind et al.
+    (pair vectors are computed from ``x``, which the lists follow).  u_global < 0: D = A h |v_a| dt (local, Lind et al.
     2012); else D = A h u_global dt (global speed, m/s).  Three gather passes (displacement;
     increments of v and rho from the unshifted fields; update), so every thread reads only
     fields no other thread writes.
     """
-    _shift(nf, space.kid, space.h, space.support, nl.offsets, nl.indices, nl.rij, nl.dist, x, v, rho, m, A, dt,
+    _shift(nf, space.kid, space.h, space.support, nl.offsets, nl.indices, x, v, rho, m, A, dt,
            dr, dv, drho, space.lo, space.length, space.periodic, u_global)
 
 
 @njit(cache=True, parallel=True)
-def _shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt, dr, dv, drho,
+def _shift(nf, kid, h, support, offsets, indices, x, v, rho, m, A, dt, dr, dv, drho,
            lo, length, periodic, u_global):
     dim = x.shape[1]
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nf, dim))                        # row a's pair vector r_ab (pair_vector: gather)
     for a in prange(nf):
+        rab = scratch[a]
         speed = u_global
         if u_global < 0.0:
             s2 = 0.0
@@ -67,26 +70,29 @@ def _shift(nf, kid, h, support, offsets, indices, rij, dist, x, v, rho, m, A, dt
         for d in range(dim):
             dr[a, d] = 0.0
         for q in range(offsets[a], offsets[a + 1]):
-            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            b = indices[q]
+            F = gradient_factor(kid, c, h, rmax, pair_vector(x, a, b, length, periodic, rab), dim)
             if F == 0.0:
                 continue
-            b = indices[q]
             F = F * m[b] / rho[b]
             for d in range(dim):
-                dr[a, d] -= D * F * rij[q, d]            # delta r_a = -D grad C_a
+                dr[a, d] -= D * F * rab[d]               # delta r_a = -D grad C_a
     for a in prange(nf):
+        rab = scratch[a]
         drho[a] = 0.0
         for d in range(dim):
             dv[a, d] = 0.0
         for q in range(offsets[a], offsets[a + 1]):
             b = indices[q]
-            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
-            if F == 0.0 or b >= nf:
+            if b >= nf:
+                continue
+            F = gradient_factor(kid, c, h, rmax, pair_vector(x, a, b, length, periodic, rab), dim)
+            if F == 0.0:
                 continue
             F = F * m[b] / rho[b]
             proj = 0.0
             for d in range(dim):
-                proj += dr[a, d] * F * rij[q, d]         # delta r_a . V_b grad_a W_ab
+                proj += dr[a, d] * F * rab[d]            # delta r_a . V_b grad_a W_ab
             drho[a] += (rho[b] - rho[a]) * proj
             for d in range(dim):
                 dv[a, d] += (v[b, d] - v[a, d]) * proj

@@ -44,17 +44,19 @@ import scipy.sparse as sp
 from numba import njit, prange
 
 from consph.sph.kernels import gradient_factor, norm, w_q
+from consph.sph.neighbours import pair_vector
 
 
 @njit(cache=True, parallel=True)
-def _density(nf, kid, h, support, dim, offsets, indices, dist, m, out):
+def _density(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, out):
     c = norm(kid, dim, h)
     w0 = w_q(kid, 0.0, dim)
     rmax = support * h
+    scratch = np.empty((nf, dim))
     for j in prange(nf):
         s = m[j] * w0
         for q in range(offsets[j], offsets[j + 1]):
-            r = dist[q]
+            r = pair_vector(x, j, indices[q], length, periodic, scratch[j])
             if r < rmax:
                 s += m[indices[q]] * w_q(kid, r / h, dim)
         out[j] = c * s
@@ -63,7 +65,7 @@ def _density(nf, kid, h, support, dim, offsets, indices, dist, m, out):
 def density(nf, kernel, h, nl, m, dim, out=None):
     """Summation density (kg/m^3) of the fluid rows, (nf,), self term included."""
     out = np.empty(nf) if out is None else out
-    _density(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.dist, m, out)
+    _density(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), m, out)
     return out
 
 
@@ -94,39 +96,46 @@ def reference_density(scene, nl, m):
 
 
 @njit(cache=True, parallel=True)
-def _self_grad(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g):
+def _self_grad(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, g):
     """g[j] = grad_j sigma_j = (1/rho0) sum_k m_k F_jk r_jk, (nf, dim)."""
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nf, dim))
     for j in prange(nf):
+        rq = scratch[j]
         for d in range(dim):
             g[j, d] = 0.0
         for q in range(offsets[j], offsets[j + 1]):
-            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            F = gradient_factor(kid, c, h, rmax, pair_vector(x, j, indices[q], length, periodic, rq), dim)
             if F == 0.0:
                 continue
             s = m[indices[q]] * F / rho0
             for d in range(dim):
-                g[j, d] += s * rij[q, d]
+                g[j, d] += s * rq[d]
 
 
 @njit(cache=True, parallel=True)
-def _jac_count(nc, nf, h, support, offsets, indices, dist, dim, counts):
+def _jac_count(nc, nf, h, support, offsets, indices, x, length, periodic, dim, counts):
     rmax = support * h
+    scratch = np.empty((nc, dim))
     for j in prange(nc):
         cnt = 1 if j < nf else 0
         for q in range(offsets[j], offsets[j + 1]):
-            if indices[q] < nf and dist[q] < rmax and dist[q] > 0.0:
-                cnt += 1
+            if indices[q] < nf:
+                r = pair_vector(x, j, indices[q], length, periodic, scratch[j])
+                if r < rmax and r > 0.0:
+                    cnt += 1
         counts[j] = cnt * dim
 
 
 @njit(cache=True, parallel=True)
-def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, g, jptr, jcol, jval):
+def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, g, jptr, jcol, jval):
     """Row j of J: grad_j sigma_j (moving j, from ``g``) then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid i."""
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nc, dim))
     for j in prange(nc):
+        rq = scratch[j]
         p = jptr[j]
         if j < nf:
             for d in range(dim):
@@ -135,14 +144,16 @@ def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0
                 p += 1
         for q in range(offsets[j], offsets[j + 1]):
             i = indices[q]
-            r = dist[q]
-            if i >= nf or r >= rmax or r == 0.0:           # the pairs _jac_count counted
+            if i >= nf:
+                continue
+            r = pair_vector(x, j, i, length, periodic, rq)
+            if r >= rmax or r == 0.0:                      # the pairs _jac_count counted
                 continue
             F = gradient_factor(kid, c, h, rmax, r, dim)
             s = -m[i] * F / rho0                     # grad_i W_ij = F r_ij = -F r_ji
             for d in range(dim):
                 jcol[p] = i * dim + d
-                jval[p] = s * rij[q, d]
+                jval[p] = s * rq[d]
                 p += 1
 
 
@@ -154,15 +165,16 @@ def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
     """
     nc = nf if nc is None else nc
     counts = np.empty(nc, dtype=np.int64)
-    _jac_count(nc, nf, h, kernel.support, nl.offsets, nl.indices, nl.dist, dim, counts)
+    geo = nl.geometry()
+    _jac_count(nc, nf, h, kernel.support, nl.offsets, nl.indices, *geo, dim, counts)
     jptr = np.zeros(nc + 1, dtype=np.int64)
     np.cumsum(counts, out=jptr[1:])
     nnz = int(jptr[-1])
     jcol = np.empty(nnz, dtype=np.int64)
     jval = np.empty(nnz)
     g = np.empty((nf, dim))
-    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g)
-    _jac_fill(nc, nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, m, rho0, g,
+    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *geo, m, rho0, g)
+    _jac_fill(nc, nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *geo, m, rho0, g,
               jptr, jcol, jval)
     J = sp.csr_matrix((jval, jcol, jptr), shape=(nc, nf * dim))
     J.sort_indices()
@@ -170,7 +182,7 @@ def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
 
 
 @njit(cache=True, parallel=True)
-def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, out):
+def jt_lam(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, lam, out):
     """out[i] = (J^T lam)_i = sum_j lam_j grad_i sigma_j, (nf, dim), gather over row i.
 
     (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik over the moving rows
@@ -179,24 +191,26 @@ def jt_lam(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, lam, 
     """
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nf, dim))
     for i in prange(nf):
+        rq = scratch[i]
         for d in range(dim):
             out[i, d] = 0.0
         for q in range(offsets[i], offsets[i + 1]):
-            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            k = indices[q]
+            F = gradient_factor(kid, c, h, rmax, pair_vector(x, i, k, length, periodic, rq), dim)
             if F == 0.0:
                 continue
-            k = indices[q]
             s = lam[i] * m[k]
             if k < lam.size:                      # wall rows carry multipliers when they are constraints
                 s += lam[k] * m[i]
             s *= F / rho0
             for d in range(dim):
-                out[i, d] += s * rij[q, d]
+                out[i, d] += s * rq[d]
 
 
 @njit(cache=True, parallel=True)
-def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
+def j_u(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, u, out):
     """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), (nf,).
 
     ``nf`` constraint rows (fluid, then walls when they are constraints).  ``u`` is
@@ -205,18 +219,20 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
     """
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nf, dim))
     for j in prange(nf):
+        rq = scratch[j]
         s = 0.0
         for q in range(offsets[j], offsets[j + 1]):
-            F = gradient_factor(kid, c, h, rmax, dist[q], dim)
+            k = indices[q]
+            F = gradient_factor(kid, c, h, rmax, pair_vector(x, j, k, length, periodic, rq), dim)
             if F == 0.0:
                 continue
-            k = indices[q]
             du = 0.0
             for d in range(dim):
                 uj = u[j, d] if j < u.shape[0] else 0.0
                 uk = u[k, d] if k < u.shape[0] else 0.0
-                du += rij[q, d] * (uj - uk)
+                du += rq[d] * (uj - uk)
             s += m[k] * F * du
         out[j] = s / rho0
 
@@ -227,17 +243,20 @@ def j_u(nf, kid, h, support, dim, offsets, indices, rij, dist, m, rho0, u, out):
 # ---------------------------------------------------------------------------------------
 
 @njit(cache=True, parallel=True)
-def _pair_scan(nc, kid, h, support, dim, offsets, indices, rij, dist, rho0, fill, counts, gptr, gidx, gvec):
+def _pair_scan(nc, kid, h, support, dim, offsets, indices, x, length, periodic, rho0, fill, counts, gptr, gidx,
+               gvec):
     """The pairs within the support (0 < r < rmax) of rows 0 .. nc-1: their number into ``counts``
     (``fill`` False), or their G_jk from ``gptr[j]`` on (``fill`` True); one function for both passes
     (one compilation)."""
     c = norm(kid, dim, h) / h
     rmax = support * h
+    scratch = np.empty((nc, dim))
     for j in prange(nc):
+        rq = scratch[j]
         cnt = 0
         p = gptr[j] if fill else 0
         for q in range(offsets[j], offsets[j + 1]):
-            r = dist[q]
+            r = pair_vector(x, j, indices[q], length, periodic, rq)
             if r >= rmax or r == 0.0:
                 continue
             if not fill:
@@ -246,7 +265,7 @@ def _pair_scan(nc, kid, h, support, dim, offsets, indices, rij, dist, rho0, fill
             F = gradient_factor(kid, c, h, rmax, r, dim)
             gidx[p] = indices[q]
             for d in range(dim):
-                gvec[p, d] = F * rij[q, d] / rho0
+                gvec[p, d] = F * rq[d] / rho0
             p += 1
         if not fill:
             counts[j] = cnt
@@ -259,7 +278,7 @@ def pair_gradients(nc, kernel, h, nl, rho0, dim):
     grad_j sigma_j = sum_k m_k G_jk."""
     counts = np.empty(nc, dtype=np.int64)
     gptr = np.zeros(nc + 1, dtype=np.int64)
-    args = (nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, nl.rij, nl.dist, rho0)
+    args = (nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), rho0)
     _pair_scan(*args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)))
     np.cumsum(counts, out=gptr[1:])
     gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep

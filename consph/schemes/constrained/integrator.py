@@ -78,7 +78,7 @@ class Constrained(Scheme):
              + tuple("solver." + n for n in ConstraintSolver.STATE))
     SCRATCH = ("_f_new", "_drho", "_tmp")
     ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
-    MEMORY = (450.0, 48.0)     # lists with pair vectors, distances and pair gradients (measured at 1e6)
+    MEMORY = (450.0, 24.0)     # int32 lists and pair gradients (pair vectors from positions; 48 with rij, dist)
 
     @classmethod
     def default_skin(cls):

@@ -353,7 +353,7 @@ class ConstraintSolver:
             op = self.operator(nl, coef, eps_rel, stab)
             j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, v, jv)      # J v from the pair gradients
         else:
-            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
+            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(),
                 self.m, self.rho0, v, jv)
             if 0.5 * dt * np.abs(jv).max() <= sp.vel_fraction * prm.tol:
                 return 0                               # already divergence-free to tolerance: no operator
