@@ -162,3 +162,21 @@ def test_solver_divergence_is_reported_with_exit_status_1_and_outputs(tmp_path, 
     m = _json(os.path.join(out, "metrics.json"))
     assert m["status"] == "failed" and m["failure"]["check"] == "constraint solve" and m["failure"]["step"] == 1
     assert m["failure"]["particle"] is not None and os.path.exists(os.path.join(out, "failed_state.npz"))
+
+
+def test_a_moving_wall_that_leaves_the_domain_is_caught_and_named():
+    """A lid built of MOVING_WALL particles sliding at 1 m/s advances with its velocity and leaves the box:
+    the run stops with 'escaped', names a wall particle and says what a sliding lid should be built of."""
+    b = sc.SceneBuilder(dim=2, dx=DX, rho0=1000.0)
+    b.add_block([0.0, 0.0], [0.1, 0.05])
+    b.add_wall_box([0.0, 0.0], [0.1, 0.1], layers=3)
+    b.add_particles(np.column_stack([np.arange(0.5, 10) * DX, np.full(10, 0.105)]), kind=2, v=(1.0, 0.0))
+    s = b.build(box=([-0.03, -0.03], [0.13, 0.2]), periodic=(False, False), terms=[sc.Walls()],
+                h_factor=1.3, kernel="cubic_spline", u_ref=1.0)
+    sim = WCSPH(s, WCSPHParams(c0=10.0, rho_err_bound=0.99))
+    with pytest.raises(RunFailed, match="wall particle left the domain") as e:
+        for _ in range(200):
+            sim.step(1e-3)
+    d = e.value.diagnostic
+    assert d["check"] == "escaped" and d["particle"] >= sim.nf and "fixed WALL" in d["remedy"]
+    assert 0.03 < d["t"] < 0.045                     # the lid's last particle (x = 0.095 m) passes 0.13 m at 0.035 s

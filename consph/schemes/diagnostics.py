@@ -59,7 +59,7 @@ def _scan(x, v, rho, nf, lo, hi, periodic, rho0, bound, one_sided):
                 return NAN, a, 0.0
         if not np.isfinite(rho[a]):
             return NAN, a, 0.0
-    for a in range(nf):
+    for a in range(x.shape[0]):                       # fluid and walls (moving walls advance too)
         for d in range(dim):
             if not periodic[d] and (x[a, d] < lo[d] or x[a, d] > hi[d]):
                 return ESCAPED, a, x[a, d]
@@ -244,6 +244,10 @@ def check_state(x, v, rho, nf, box, rho0, bound, step, t, one_sided=False, dx=No
     if code == NAN:
         raise RunFailed("nan", step, t, a, f"non-finite state at x = {x[a].tolist()}", _REMEDY[NAN])
     if code == ESCAPED:
+        if a >= nf:
+            raise RunFailed("escaped", step, t, a, f"wall particle left the domain at x = {x[a].tolist()}",
+                            "moving walls (MOVING_WALL) advance with their velocity; a wall that slides along "
+                            "itself (a lid) is a fixed WALL carrying its velocity")
         raise RunFailed("escaped", step, t, a, f"particle left the domain at x = {x[a].tolist()}", _REMEDY[ESCAPED])
     spacing, cells = _wall_cells(x, nf, dx, box) if x.shape[0] > nf else (None, None)
     if spacing is not None:
