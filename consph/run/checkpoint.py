@@ -29,6 +29,7 @@ import sys
 import numpy as np
 
 from consph.errors import ParameterError
+from consph.schemes.base import in_scene_order
 
 FORMAT = 3          # 3: with the rows' permanent ids (2: the Scheme interface's names, 1: attribute lists)
 KEEP = 2
@@ -71,10 +72,8 @@ def restore(sim, arrays, header):
     ids = arrays["sim__ids"]
     for name in STATIC_CHECKED:
         have, saved = sim.original_order(getattr(sim, name)), arrays["sim__" + name]
-        if have.shape == saved.shape == ids.shape[:1] + saved.shape[1:]:
-            saved = saved.copy()
-            saved[ids] = arrays["sim__" + name]
-        if have.shape != saved.shape or not np.array_equal(have, saved):
+        if have.shape != saved.shape or saved.shape[:1] != ids.shape or \
+                not np.array_equal(have, in_scene_order(saved, ids)):
             raise CheckpointError(f"the rebuilt scene differs from the checkpoint's ({name} of the particles)")
     state = {}
     for name in sim.state():

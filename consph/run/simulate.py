@@ -27,9 +27,8 @@ import time
 import numpy as np
 
 from consph.cases import get_case
-from consph.run import memory
 from consph.errors import ParameterError, RunFailed, check_range
-from consph.run import checkpoint
+from consph.run import checkpoint, memory
 from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
 from consph.run.jit import CompileTimer
 from consph.schemes import get_scheme

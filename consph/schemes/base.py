@@ -35,6 +35,13 @@ ORDERINGS = Registry("order", {"scene": "consph.sph.neighbours:keep_order",
                                "cell": "consph.sph.neighbours:cell_order"})
 
 
+def in_scene_order(a, ids):
+    """``a`` (N, ...) held in row order, with row r the particle ``ids[r]``, put in the scene's particle order."""
+    out = np.empty_like(a)
+    out[ids] = a
+    return out
+
+
 class Scheme(abc.ABC):
     """Base class of the integrators; see the module docstring for the contract."""
 
@@ -110,9 +117,7 @@ class Scheme(abc.ABC):
 
     def original_order(self, a):
         """``a`` (N, ...) with its rows in the scene's particle order (row ``ids[r]`` is row r)."""
-        out = np.empty_like(a)
-        out[self.ids] = a
-        return out
+        return in_scene_order(a, self.ids)
 
     # ------------------------------------------------------------------ checkpoints
     def _owner(self, name):

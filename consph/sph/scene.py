@@ -205,13 +205,14 @@ class SceneBuilder:
         """
         check_range("h_factor", h_factor, 0.5, 3.0)
         layers = self.wall_layers(kernel, h_factor)
-        xs = [x(layers) if callable(x) else x for x, _, _ in self._parts]
-        x = np.concatenate(xs) if xs else np.zeros((0, self.dim))
-        kind = np.concatenate([np.full(len(a), k, dtype=np.int8) for a, (_, k, _) in zip(xs, self._parts)]) \
-            if xs else np.zeros(0, dtype=np.int8)
-        v = np.concatenate([np.zeros_like(a) if u is None else np.broadcast_to(np.asarray(u, float), a.shape)
-                            for a, (_, _, u) in zip(xs, self._parts)]) if xs else None
-        parts = Particles.from_arrays(x, kind, self.rho0, self.dx, v)
+        xs, kinds, vs = [np.zeros((0, self.dim))], [np.zeros(0, dtype=np.int8)], [np.zeros((0, self.dim))]
+        for x, k, u in self._parts:
+            x = x(layers) if callable(x) else x          # deferred walls: the layers of this kernel and h
+            xs.append(x)
+            kinds.append(np.full(len(x), k, dtype=np.int8))
+            vs.append(np.zeros_like(x) if u is None else np.broadcast_to(np.asarray(u, float), x.shape))
+        parts = Particles.from_arrays(np.concatenate(xs), np.concatenate(kinds), self.rho0, self.dx,
+                                      np.concatenate(vs))
         scene = Scene(parts, Box.make(box[0], box[1], periodic), self.dx, h_factor * self.dx,
                       get_kernel(kernel), self.rho0, float(u_ref), tuple(terms), name)
         nf = parts.n_fluid

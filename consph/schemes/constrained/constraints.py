@@ -385,8 +385,16 @@ def compact_laplacian(nc, kernel, h, nl, m, rho0, dim):
     Rudman, M. (1999), J. Comput. Phys. 152, 584-607.
     """
     rows = np.repeat(np.arange(nc), np.diff(nl.offsets[:nc + 1]))
-    sl = slice(0, int(nl.offsets[nc]))
-    cols, r = nl.indices[sl].astype(np.int64), nl.dist[sl]
+    cols = nl.indices[:int(nl.offsets[nc])].astype(np.int64)
+    x, length, periodic = nl.geometry()           # r_jk from positions, as pair_vector (minimum image)
+    r2 = np.zeros(rows.size)
+    for a in range(dim):
+        d = x[rows, a] - x[cols, a]
+        if periodic[a]:
+            far = np.abs(d) > 0.5 * length[a]
+            d[far] -= length[a] * np.rint(d[far] / length[a])
+        r2 += d * d
+    r = np.sqrt(r2)
     keep = (cols < nc) & (r > 0.0) & (r < kernel.support * h)
     rows, cols, r = rows[keep], cols[keep], r[keep]
     F = kernel.dWdr(r, h, dim) / r                                # grad_j W_jk = F r_jk, F <= 0
