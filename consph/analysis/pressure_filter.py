@@ -33,72 +33,8 @@ References
   stability, Int. J. Numer. Meth. Engng. 44, 1115-1155.
 """
 import numpy as np
-from numba import njit
 
-from consph.sph.kernels import w_q
-
-
-@njit(cache=True)
-def _mls_linear(nf, kid, h, support, dim, offsets, indices, rij, dist, p, sample, out):
-    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with sample[b], (nf,)."""
-    nb = dim + 1
-    M = np.empty((nb, nb))
-    rhs = np.empty(nb)
-    phi = np.empty(nb)
-    rmax = support * h
-    for a in range(nf):
-        for r in range(nb):
-            rhs[r] = 0.0
-            for c in range(nb):
-                M[r, c] = 0.0
-        sw = 0.0
-        sp = 0.0
-        for q in range(offsets[a], offsets[a + 1] + 1):
-            if q == offsets[a + 1]:             # the particle itself
-                b, wr = a, 0.0
-            else:
-                b, wr = indices[q], dist[q]
-            if not sample[b] or wr >= rmax:
-                continue
-            W = w_q(kid, wr / h, dim)
-            phi[0] = 1.0
-            for d in range(dim):
-                phi[d + 1] = 0.0 if b == a else -rij[q, d] / h     # (r_b - r_a) / h
-            for r in range(nb):
-                rhs[r] += W * phi[r] * p[b]
-                for c in range(nb):
-                    M[r, c] += W * phi[r] * phi[c]
-            sw += W
-            sp += W * p[b]
-        out[a] = sp / sw
-        # Gaussian elimination with partial pivoting on the (dim+1) moment matrix
-        scale = M[0, 0]
-        ok = True
-        for k in range(nb):
-            piv = k
-            for r in range(k + 1, nb):
-                if abs(M[r, k]) > abs(M[piv, k]):
-                    piv = r
-            if abs(M[piv, k]) <= 1e-8 * scale:
-                ok = False
-                break
-            if piv != k:
-                for c in range(nb):
-                    M[k, c], M[piv, c] = M[piv, c], M[k, c]
-                rhs[k], rhs[piv] = rhs[piv], rhs[k]
-            for r in range(k + 1, nb):
-                f = M[r, k] / M[k, k]
-                for c in range(k, nb):
-                    M[r, c] -= f * M[k, c]
-                rhs[r] -= f * rhs[k]
-        if not ok:
-            continue
-        for k in range(nb - 1, -1, -1):
-            s = rhs[k]
-            for c in range(k + 1, nb):
-                s -= M[k, c] * rhs[c]
-            rhs[k] = s / M[k, k]
-        out[a] = rhs[0]
+from consph.sph.mls import mls_linear
 
 
 def pressure_samples(sim, n):
@@ -126,6 +62,28 @@ def filtered_pressure(sim, p=None):
     p = sim.pressure() if p is None else p
     nl = sim.neighbours.update(sim.x)
     out = np.empty(sim.nf)
-    _mls_linear(sim.nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, nl.rij, nl.dist,
-                np.ascontiguousarray(p, dtype=np.float64), pressure_samples(sim, len(p)), out)
+    mls_linear(sim.nf, s.kernel, s.h, s.dim, nl, np.ascontiguousarray(p, dtype=np.float64),
+               pressure_samples(sim, len(p)), out)
     return out
+
+
+def pressure_noise(sim, scale, depth_min):
+    """RMS of p - p_f (the linear-MLS fit) over the fluid deeper than ``depth_min`` (m) below the local
+    surface, over ``scale`` (Pa); NaN where no particle is that deep.
+
+    The local surface of a fluid particle is the highest fluid centre in its column of width dx
+    (plus dx / 2); p is the pressure the scheme outputs (sim.pressure()), unfiltered.  A field that is
+    smooth on the kernel scale reads ~0; a checkerboard reads its amplitude.
+    """
+    nf, dx = sim.nf, sim.scene.dx
+    p = sim.pressure().copy()
+    x = sim.x[:nf]
+    col = np.floor(x[:, 0] / dx).astype(np.int64)
+    col -= col.min()
+    top = np.full(col.max() + 1, -np.inf)
+    np.maximum.at(top, col, x[:, 1])
+    deep = top[col] + 0.5 * dx - x[:, 1] > depth_min
+    if not deep.any():
+        return float("nan")
+    r = (p[:nf] - filtered_pressure(sim, p))[deep]
+    return float(np.sqrt(np.mean(r * r)) / scale)

@@ -54,6 +54,7 @@ from consph.sph.scene import SceneBuilder
 from consph.cases.base import Case, CaseParams, free_surface_terms
 from consph.cases.references import compare_front, compare_pressure, load_reference
 from consph.analysis.case_figures import draw_histories, draw_snapshots
+from consph.analysis.pressure_filter import pressure_noise
 
 G, RHO0 = 9.81, 1000.0
 
@@ -190,7 +191,11 @@ class DamBreak(Case):
         return [self.t_of_T(T) for T in self.snapshot_T if self.t_of_T(T) <= t_end + 1e-12]
 
     def snapshot(self, sim, p):
-        return {"T": self.T_of(sim.t), "x": sim.x.copy(), "p": sim.pressure().copy(), "kind": sim.kind.copy()}
+        """The state drawn in snapshots.png and its pressure noise (consph.analysis.pressure_filter.pressure_noise:
+        RMS of p minus its linear-MLS fit, fluid deeper than 3h, over rho0 g H)."""
+        noise = pressure_noise(sim, RHO0 * G * self.height, 3.0 * sim.scene.h)
+        return {"T": self.T_of(sim.t), "x": sim.x.copy(), "p": sim.pressure().copy(), "kind": sim.kind.copy(),
+                "noise": noise}
 
     def finish(self, out, rows, snapshots, p):
         errors = {}
@@ -200,6 +205,10 @@ class DamBreak(Case):
             draw_histories(os.path.join(out, "histories.png"), rows, self, refs)
         if snapshots:
             draw_snapshots(os.path.join(out, "snapshots.png"), snapshots)
+        for T in self.snapshot_T[1:]:
+            # NaN: no snapshot at T (a run that ended earlier)
+            at = [sn["noise"] for sn in snapshots if abs(sn["T"] - T) <= 1e-6 * T]
+            errors[f"p_noise_rms_T{T:g}"] = at[0] if at else float("nan")
         return errors
 
     def measure(self, sim, p):

@@ -56,3 +56,16 @@ def max_norm(a, n):
             s += a[i, d] * a[i, d]
         m = max(m, s)
     return np.sqrt(m)
+
+
+@njit(cache=True)
+def advance(nf, dt, x, v, kind, lo, length, periodic):
+    """Symplectic Euler's position update r <- r + dt v for fluid rows and moving walls; wrap periodic axes."""
+    n, dim = x.shape
+    for a in range(n):
+        if a < nf or kind[a] == 2:
+            for d in range(dim):
+                x[a, d] += dt * v[a, d]
+        for d in range(dim):
+            if periodic[d]:
+                x[a, d] = lo[d] + (x[a, d] - lo[d]) % length[d]

@@ -96,10 +96,16 @@ class Constrained(Scheme):
                   formulation=p.formulation, stab_eps=p.stab_eps)
         if p.skin is not None:
             kw["skin"] = p.skin
+        if p.formulation == "spook":
+            from consph.schemes.constrained.spook import Spook      # its step (spook.py imports this module)
+            cls = Spook
         return cls(scene, ConstrainedParams(**kw))
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
+        if params.formulation == "spook" and type(self).step is Constrained.step:
+            raise ParameterError("formulation", "spook", "a scheme with SPOOK's step: "
+                                 "consph.schemes.constrained.spook.Spook (Constrained.from_case picks it)")
         pa = scene.particles
         self.x = scene.wrapped(pa.x)
         self.v, self.p, self.m, self.kind = pa.v.copy(), pa.p.copy(), pa.m.copy(), pa.kind.copy()
@@ -232,6 +238,7 @@ class Constrained(Scheme):
                 "max_iter": prm.max_iter, "cg_max_iter": prm.cg_max_iter, "rho_err_bound": prm.rho_err_bound,
                 "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal,
                 "formulation": prm.formulation, "stab_eps": prm.stab_eps,
+                "spook_c_eq": prm.solver.spook_c_factor * self.scene.u_ref if prm.formulation == "spook" else None,
                 "precond": prm.precond, "qp_solver": prm.qp_solver, "qp_solver_resolved": self.solver.qp.name,
                 "warm_start": prm.warm_start, "surface_deficit": prm.surface_deficit,
                 "unilateral": self.unilateral, "periodic_projection": self.project,

@@ -26,6 +26,13 @@ QP_SOLVERS = Registry("qp_solver", {
 FORMULATIONS = Registry("formulation", {
     "projection": "position projection, then the velocity projection with A = (dt^2/2) J M^-1 J^T",
     "stabilised": "the velocity projection with A + stab_eps (c L - A), L the compact Laplacian (Rhie-Chow idea)",
+    "spook": "one regularised, stabilised velocity-level solve per step (SPOOK, Bodin et al. 2012), symplectic Euler",
+})
+
+# the SPOOK formulation's constraint target on fluid rows (consph.schemes.constrained.spook)
+SPOOK_TARGETS = Registry("spook_sigma", {
+    "mls": "the linear-MLS fit of sigma (consph.sph.mls): no particle-scale content",
+    "raw": "the summation density's sigma",
 })
 
 PRECONDITIONERS = Registry("precond", {
@@ -58,6 +65,13 @@ class SolverParams:
     schwarz_block : [1, 50], the Schwarz blocks' edge in particle spacings
     schwarz_grids : 1 or 2, block grids (the second shifted by half a block)
     amg_rebuild_iters : 1 .. 10^6, precond "amg": a solve needing more CG iterations rebuilds the hierarchy
+    spook_c_factor : [1, 10^4], formulation "spook": the equivalent sound speed c_eq = spook_c_factor u_ref
+        of the compliance eps = 1 / (m c_eq^2) (J^-1): the multipliers' stiffness is a Tait EOS's at c_eq
+    spook_tau : [0, 100], formulation "spook": the relaxation time of a constraint violation, in steps (d = tau / dt)
+    spook_sigma : formulation "spook": the constraint target, "mls" (the fluid rows' sigma by its linear-MLS
+        fit, default) or "raw" (the summation density's sigma)
+    spook_guard : (0, 1], formulation "spook": a step that starts with max sigma above it first projects the
+        positions to max sigma <= spook_guard / 2 (a guard, not a stage)
     """
     cg_fraction: float = 0.25
     vel_fraction: float = 0.1
@@ -74,6 +88,10 @@ class SolverParams:
     schwarz_block: float = 6.0
     schwarz_grids: int = 2
     amg_rebuild_iters: int = 40
+    spook_c_factor: float = 10.0
+    spook_tau: float = 2.0
+    spook_sigma: str = "mls"
+    spook_guard: float = 0.05
 
     def __post_init__(self):
         check_range("cg_fraction", self.cg_fraction, 0.0, 1.0, lo_open=True)
@@ -91,6 +109,10 @@ class SolverParams:
         check_range("schwarz_block", self.schwarz_block, 1.0, 50.0)
         check_integer("schwarz_grids", self.schwarz_grids, 1, 2)
         check_integer("amg_rebuild_iters", self.amg_rebuild_iters, 1, 10 ** 6)
+        check_range("spook_c_factor", self.spook_c_factor, 1.0, 1e4)
+        check_range("spook_tau", self.spook_tau, 0.0, 100.0)
+        SPOOK_TARGETS.check(self.spook_sigma)
+        check_range("spook_guard", self.spook_guard, 0.0, 1.0, lo_open=True)
 
     @classmethod
     def names(cls):
@@ -123,7 +145,8 @@ class ConstrainedParams:
         carries the numerical viscosity nu = alpha c h / (2 (d + 2)) of WCSPH (Monaghan 1992, Eq. 4.2)
     surface_deficit : None (default: with a free surface every row is unilateral) or (0, 1]: a fluid
         row is unilateral only where sigma < -surface_deficit, an equality inside the fluid
-    formulation : a name of FORMULATIONS: "projection" (default) or "stabilised"
+    formulation : a name of FORMULATIONS: "projection" (default), "stabilised" or "spook" (its settings:
+        SolverParams.spook_c_factor, spook_tau, spook_guard)
     stab_eps : (0, 1], the weight of the compact Laplacian in the stabilised velocity solve (1: c L alone)
     solver : SolverParams
     """
@@ -173,9 +196,9 @@ class ConstrainedParams:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)
         FORMULATIONS.check(self.formulation)
         check_range("stab_eps", self.stab_eps, 0.0, 1.0, lo_open=True)
-        if self.formulation == "stabilised" and self.velocity != "rattle":
-            raise ParameterError("formulation", self.formulation, "projection with velocity = seed (stabilised "
-                                 "acts on the velocity projection)")
+        if self.formulation != "projection" and self.velocity != "rattle":
+            raise ParameterError("formulation", self.formulation, "projection with velocity = seed (the other "
+                                 "formulations replace the velocity projection)")
         PRECONDITIONERS.check(self.precond)
         if self.precond == "amg":
             from consph.schemes.constrained.precond import require_pyamg

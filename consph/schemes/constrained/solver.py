@@ -234,12 +234,12 @@ class ConstraintSolver:
             return float(np.abs(sigma - sigma.mean()).max())
         return float(np.abs(sigma).max())
 
-    def operator(self, nl, coef, eps_rel, stab=0.0):
-        """A = coef J M^-1 J^T + eps I at the lists ``nl`` (consph.schemes.constrained.solvers.Operator);
-        ``stab`` > 0: A + stab (c L - A) + eps I."""
+    def operator(self, nl, coef, eps_rel, stab=0.0, eps=None):
+        """A = coef J M^-1 J^T + eps I at the lists ``nl`` (consph.schemes.constrained.solvers.Operator),
+        eps = eps_rel mean(diag) or ``eps`` itself; ``stab`` > 0: A + stab (c L - A) + eps I."""
         s = self.scene
         return Operator(self.nf, s.kernel, s.h, s.dim, nl, self.m, self.rho0, coef, self.project, nc=self.nc,
-                        eps_rel=eps_rel, stab=stab)
+                        eps_rel=eps_rel, stab=stab, eps=eps)
 
     def _qp(self, op, r, x0, tol):
         """Bound-constrained QP min 1/2 x A x - s x, x >= lo, s = r + A x0, from x0: (x - x0, iterations).
@@ -287,8 +287,63 @@ class ConstraintSolver:
         st["max_residual"] = max(st["max_residual"], res)
         return self.last
 
-    def _project_positions(self, dt, x, rho, lam_all, neighbours, step, t):
-        """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol.
+    def solve_spook(self, dt, v, vn, f, sigma, lam, nl, eps, d, step, t, guard=None):
+        """SPOOK's velocity-level solve (Bodin, Lacoursiere & Servin 2012, Eq. 9 and 10; formulation "spook").
+
+        The paper's system [M, -G^T; G, Sigma] [v^{n+1}; lam_p] = [M v^n + h f; -(4/h) Y g + Y G v^n],
+        Sigma = 4 eps / (h^2 (1 + 4 d)), Y = 1 / (1 + 4 d), d = tau / h, with the impulse lam_p =
+        -dt lam^{n+1} and v^{n+1} = v* - dt M^-1 J^T dlam (v* = v^n + dt f^n carries lam^n), reads
+        in the increment dlam = lam^{n+1} - lam^n, A = (dt^2/2) J M^-1 J^T:
+
+            (A + 2 Y eps I) dlam = (dt/2) J (v* - Y v^n) + 2 Y sigma^n - 2 Y eps lam^n.
+
+        ``v`` (N, dim) holds v* on fluid rows and the wall velocities; ``vn`` (nf, dim) is v^n;
+        ``sigma`` (nc,) is sigma(r^n), ``nl`` the lists at r^n; ``eps`` (1/J) the compliance; ``guard``
+        the guard projection's (residual before, after, iterations, inner iterations) or None.
+        Unilateral rows: the total lam^{n+1} >= 0 (a bound-constrained QP, MPRGP or OSQP).  Updates v
+        (to v^{n+1}), ``f`` (to carry lam^{n+1}) and ``lam`` in place; returns the step's record.
+        """
+        t0 = time.perf_counter()
+        prm, sp, nf, nc = self.params, self.settings, self.nf, self.nc
+        self.sw = None
+        coef = 0.5 * dt * dt
+        y = 1.0 / (1.0 + 4.0 * d)
+        op = self.operator(nl, coef, 0.0, eps=2.0 * y * eps)
+        w = v.copy()                               # v* - Y v^n on fluid rows, (1 - Y) v_wall on wall rows
+        w[:nf] -= y * vn
+        w[nf:] *= 1.0 - y
+        jw = np.empty(nc)
+        j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, w, jw)
+        rhs = 0.5 * dt * jw + 2.0 * y * (sigma - eps * lam[:nc])
+        tol = sp.vel_fraction * prm.tol
+        if self.unilateral:
+            x, it = self._qp(op, rhs, lam[:nc], tol)
+            x = np.maximum(lam[:nc] + x, self.lo) - lam[:nc]     # lam >= 0 exactly at the bound
+        else:
+            x = np.zeros(nc)                                    # lam^n is the warm start: dlam = 0
+            it = self._cg(op, rhs, x, tol)
+        minv_jt_pairs(nf, nc, op.gptr, op.gidx, op.gvec, self.m, x, self.tmp)      # M^-1 J^T dlam
+        v[:nf] -= dt * self.tmp
+        f -= self.tmp
+        lam[:nc] += x
+        el = time.perf_counter() - t0
+        active = int(np.count_nonzero(lam[:nc] > 0.0)) if self.unilateral else 0
+        res = self.residual(sigma)
+        res0, _, k, its = guard if guard is not None else (res, res, 0, 0)
+        self.last = dict(step=step, t=t, dt=dt, residual_before=res0, residual_after=res, gn_iters=k, cg_iters=its,
+                         vel_iters=it, active=active, solve_s=el)
+        st = self.stats
+        st["guards"] = st.get("guards", 0) + (guard is not None)
+        st["gn_iters"] += k
+        st["cg_iters"] += its
+        st["vel_iters"] += it
+        st["solve_s"] += el
+        st["max_residual"] = max(st["max_residual"], res)
+        return self.last
+
+    def _project_positions(self, dt, x, rho, lam_all, neighbours, step, t, tol=None):
+        """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol
+        (default: params.tol).
 
         A = (dt^2/2) J M^-1 J^T with J at the current iterate.  Unilateral: the total
         lam^n + dlam >= 0 with sigma(r') <= 0.  Returns (residual before, residual after,
@@ -301,7 +356,8 @@ class ConstraintSolver:
         self.dr[:] = 0.0
         self.dlam[:] = 0.0
         res0, k, its = None, 0, 0
-        tol_in = sp.cg_fraction * prm.tol
+        tol = prm.tol if tol is None else tol
+        tol_in = sp.cg_fraction * tol
         while True:
             nl = neighbours.update(x)
             density(nc, s.kernel, s.h, nl, self.m, s.dim, rho[:nc])
@@ -312,11 +368,11 @@ class ConstraintSolver:
                 self.lo[nf:] = 0.0
             res = self.residual(sigma, None if k == 0 else lam + self.dlam)
             res0 = res if res0 is None else res0
-            if res <= prm.tol:
+            if res <= tol:
                 return res0, res, k, its
             if k == prm.max_iter:
                 raise RunFailed("constraint solve", step, t, int(np.argmax(np.abs(sigma))),
-                                f"max residual {res:.3g} > tol {prm.tol:g} after {k} Gauss-Newton iterations "
+                                f"max residual {res:.3g} > tol {tol:g} after {k} Gauss-Newton iterations "
                                 f"({its} inner iterations)", "raise max_iter, loosen tol or reduce cfl")
             op = self.operator(nl, coef, sp.position_compliance)
             if self.unilateral:

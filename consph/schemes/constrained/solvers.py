@@ -85,9 +85,11 @@ class Operator:
     rho0 : float     constraint rest density (kg/m^3)
     coef : float     dt^2 / 2 (s^2)
     project : bool   remove the mean (fully periodic scenes)
+    eps_rel, eps     the regularisation eps = eps_rel mean(diag J M^-1 J^T coef), or ``eps`` (1/J) itself
+    stab             the stabilised operator's weight (0: none)
     """
 
-    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=1e-6, stab=0.0):
+    def __init__(self, nf, kernel, h, dim, nl, m, rho0, coef, project, nc=None, eps_rel=1e-6, stab=0.0, eps=None):
         self.nmove = nf
         nf = nf if nc is None else nc
         self.nf, self.kid, self.h, self.support, self.dim = nf, kernel.kid, h, kernel.support, dim
@@ -96,7 +98,7 @@ class Operator:
         self.gptr, self.gidx, self.gvec = pair_gradients(nf, kernel, h, nl, rho0, dim)
         d = np.empty(nf)
         diag_from_pairs(nf, self.nmove, self.gptr, self.gidx, self.gvec, m, coef, d)
-        self.eps = eps_rel * float(np.mean(d))
+        self.eps = eps_rel * float(np.mean(d)) if eps is None else float(eps)
         self.stab = stab
         self.lap = None
         if stab > 0.0:

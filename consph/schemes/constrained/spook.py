@@ -1,0 +1,107 @@
+"""The constrained scheme with SPOOK's one velocity-level solve per step (formulation "spook").
+
+Bodin, Lacoursiere & Servin (2012) step constrained fluids with SPOOK (Lacoursiere 2007): the
+density constraints sigma_j = rho_j / rho0 - 1 are made compliant, with a compliance eps and a
+relaxation time tau, and one linear(ised) solve per step gives the multipliers; the positions
+follow from the new velocities (symplectic Euler, first order in time).  One step:
+
+1. constraints at r^n: neighbour lists, summation density, sigma^n; with spook_sigma = "mls" (default)
+   the fluid rows' sigma^n is replaced by its linear-MLS fit (consph.sph.mls; the density
+   reinitialisation of Colagrossi & Landrini 2003, Sec. 2.4, applied to the constraint's target).
+   Guard: a step starting with max sigma > spook_guard first projects the positions to spook_guard / 2
+2. RATES       f^n = f(r^n, v^n; lam^n)
+3. free velocity v* = v^n + dt f^n
+4. SOLVE       (A + 2 Y eps I) dlam = (dt/2) J (v* - Y v^n) + 2 Y sigma^n - 2 Y eps lam^n,
+               A = (dt^2/2) J M^-1 J^T, Y = 1 / (1 + 4 tau / dt); v^{n+1} = v* - dt M^-1 J^T dlam,
+               lam^{n+1} = lam^n + dlam (lam^n is the warm start); unilateral rows lam^{n+1} >= 0
+5. positions   r^{n+1} = r^n + dt v^{n+1}  (5b: the scene's shifting, if declared)
+
+The compliance is given as an equivalent sound speed, eps = 1 / (m c_eq^2) with c_eq =
+spook_c_factor u_ref: at rest lam = sigma / eps, so p = lam rho0 / m = rho0 c_eq^2 sigma, a
+linear EOS at c_eq on every mode, the near-null ones of A included (there lam ~ rhs / eps).
+The fit matters because the particle-scale part of the summation density lies mostly in A's
+near-null band, where lam = sigma / eps would show it as pressure noise while exerting no force;
+J v has no component in A's null space, so with a smooth sigma the multipliers carry none.
+tau = spook_tau dt.  Against the ``projection`` formulation: no position projection (the
+relaxation term 2 Y sigma replaces it), one solve instead of two, a physical compliance instead
+of 1e-6 of diag A, the multipliers warm-started from lam^n, and a first-order integrator.
+
+References
+----------
+- Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526
+  (Eq. 9-10: the SPOOK stepper with the compliance and the relaxation).
+- Colagrossi, A. & Landrini, M. (2003), Numerical simulation of interfacial flows by smoothed particle
+  hydrodynamics, J. Comput. Phys. 191, 448-475 (Sec. 2.4: the MLS density reinitialisation).
+- Lacoursiere, C. (2007), Ghosts and machines: regularized variational methods for interactive
+  simulations of multibodies with dry frictional contacts, PhD thesis, Umea University.
+"""
+import numpy as np
+
+from consph.schemes.constrained.constraints import density
+from consph.schemes.constrained.integrator import Constrained
+from consph.schemes.diagnostics import check_state
+from consph.schemes.integrate import advance
+from consph.sph.mls import mls_linear
+from consph.sph.rates import ramp_body
+from consph.sph.shifting import shift
+
+
+class Spook(Constrained):
+    """:class:`~consph.schemes.constrained.integrator.Constrained` with SPOOK's step (module docstring);
+    the same state, outputs and checkpoints."""
+
+    def compliance(self):
+        """eps = 1 / (m c_eq^2) (1/J), c_eq = spook_c_factor u_ref, m the constraint rows' mean mass."""
+        c = self.params.solver.spook_c_factor * self.scene.u_ref
+        return 1.0 / (float(self.m[:self.nc].mean()) * c * c)
+
+    def _sigma_fit(self, nl, sigma):
+        """sigma[:nf] <- the linear-MLS fit of sigma over the fluid and the active wall rows, in place."""
+        s, nf, nc = self.scene, self.nf, self.nc
+        full = np.zeros(self.x.shape[0])
+        full[:nc] = sigma
+        sample = np.ones(full.shape[0], dtype=np.bool_)
+        sample[nf:] = False
+        sample[nf:nc] = self.lam[nf:nc] > 0.0
+        mls_linear(nf, s.kernel, s.h, s.dim, nl, full, sample, sigma[:nf])
+
+    def step(self, dt):
+        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
+        s, b, sp, nf, nc = self.scene, self.scene.box, self.params.solver, self.nf, self.nc
+        # 1. the constraints at r^n: sigma^n = rho(r^n) / rho0 - 1 (summation density, Ellero et al. 2007, Eq. 20)
+        nl = self.neighbour_lists()
+        density(nc, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nc])
+        sigma = self.rho[:nc] / self.rho0 - 1.0
+        if sp.spook_sigma == "mls":
+            # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
+            self._sigma_fit(nl, sigma)
+        guard = None
+        if self.solver.residual(sigma) > sp.spook_guard:
+            # guard: the position projection of the projection formulation, to half the bound
+            self.solver.x = self.x
+            guard = self.solver._project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1,
+                                                   self.t, tol=0.5 * sp.spook_guard)
+            nl = self.neighbours.nl
+            sigma = self.rho[:nc] / self.rho0 - 1.0
+            if sp.spook_sigma == "mls":
+                self._sigma_fit(nl, sigma)
+        # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n
+        ramp_body(s, self.terms.body, self.t)
+        self.rates(self.f)
+        # 3. free velocity v* = v^n + dt f^n (v^n kept for the relaxation term)
+        self._tmp[:] = self.v[:nf]
+        self.v[:nf] += dt * self.f
+        # 4. SOLVE (Bodin et al. 2012, Eq. 9-10): (A + 2 Y eps) dlam = (dt/2) J (v* - Y v^n) + 2 Y (sigma - eps lam^n);
+        #    v^{n+1} = v* - dt M^-1 J^T dlam, lam^{n+1} = lam^n + dlam, f^n carries lam^{n+1}
+        self.solver.solve_spook(dt, self.v, self._tmp, self.f, sigma, self.lam, nl, self.compliance(), sp.spook_tau,
+                                self.n_steps + 1, self.t + dt, guard)
+        # 5. positions: r^{n+1} = r^n + dt v^{n+1} (moving walls with their velocity)
+        advance(nf, dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
+        # 5b. optional particle shifting on r^{n+1} (Lind et al. 2012; consph.sph.shifting)
+        if self.shifting is not None:
+            shift(nf, self.space, self.neighbours.nl, self.x, self.v, self.rho, self.m, self.shifting.A, dt,
+                  self._tmp, self._f_new, self._drho, self.shifting.speed(s.u_ref))
+        self.t += dt
+        self.n_steps += 1
+        return check_state(self.x, self.v, self.rho, nf, b, self.rho0, self.params.rho_err_bound, self.n_steps,
+                           self.t, one_sided=self.unilateral)
