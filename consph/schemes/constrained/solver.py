@@ -275,7 +275,11 @@ class ConstraintSolver:
             _kick(nf, 2.0 / (dt * dt), self.dr, f)
             lam[:nc] += self.dlam
             vel_its = 0
-        active = int(np.count_nonzero(lam[:nc] > 0.0)) if self.unilateral else 0
+        return self._record(step, t, dt, res0, res, k, its, vel_its, lam, t0)
+
+    def _record(self, step, t, dt, res0, res, k, its, vel_its, lam, t0):
+        """The step's record (``last``) and the run's totals (``stats``)."""
+        active = int(np.count_nonzero(lam[:self.nc] > 0.0)) if self.unilateral else 0
         el = time.perf_counter() - t0
         self.last = dict(step=step, t=t, dt=dt, residual_before=res0, residual_after=res,
                          gn_iters=k, cg_iters=its, vel_iters=vel_its, active=active, solve_s=el)
@@ -326,20 +330,10 @@ class ConstraintSolver:
         v[:nf] -= dt * self.tmp
         f -= self.tmp
         lam[:nc] += x
-        el = time.perf_counter() - t0
-        active = int(np.count_nonzero(lam[:nc] > 0.0)) if self.unilateral else 0
         res = self.residual(sigma)
         res0, _, k, its = guard if guard is not None else (res, res, 0, 0)
-        self.last = dict(step=step, t=t, dt=dt, residual_before=res0, residual_after=res, gn_iters=k, cg_iters=its,
-                         vel_iters=it, active=active, solve_s=el)
-        st = self.stats
-        st["guards"] = st.get("guards", 0) + (guard is not None)
-        st["gn_iters"] += k
-        st["cg_iters"] += its
-        st["vel_iters"] += it
-        st["solve_s"] += el
-        st["max_residual"] = max(st["max_residual"], res)
-        return self.last
+        self.stats["guards"] = self.stats.get("guards", 0) + (guard is not None)
+        return self._record(step, t, dt, res0, res, k, its, it, lam, t0)
 
     def _project_positions(self, dt, x, rho, lam_all, neighbours, step, t, tol=None):
         """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol
