@@ -32,8 +32,8 @@ from consph.errors import ParameterError, RunFailed
 from consph.run import cli
 from consph.schemes import SCHEMES
 from consph.schemes.base import ORDERINGS
-from consph.schemes.constrained.params import (FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, SPOOK_TARGETS, VELOCITY_MODES,
-                                              SolverParams)
+from consph.schemes.constrained.params import (FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, SPOOK_TARGETS, SPOOK_WALLS,
+                                              VELOCITY_MODES, SolverParams)
 from consph.sph.kernels import KERNELS
 from consph.sph.terms import DIFFUSION_FORMS, SHIFTING_SCALES, VISCOSITY_FORMS
 
@@ -43,7 +43,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
 REGISTRIES = {"kernel": KERNELS, "viscosity": VISCOSITY_FORMS, "diffusion": DIFFUSION_FORMS,
               "velocity": VELOCITY_MODES, "qp_solver": QP_SOLVERS, "precond": PRECONDITIONERS,
               "shifting_scale": SHIFTING_SCALES, "CASE": CASES, "--scheme": SCHEMES, "formulation": FORMULATIONS,
-              "order": ORDERINGS, "spook_sigma": SPOOK_TARGETS}
+              "order": ORDERINGS, "spook_sigma": SPOOK_TARGETS, "spook_walls": SPOOK_WALLS}
 # a parameter whose range its class does not check itself says so in its meaning
 DEFERRED_SCHEME = "checked when the constrained scheme is built"
 DEFERRED_SCENE = "checked when the scene is built"

@@ -27,6 +27,7 @@ VARIANTS = {
     "stabilised": ("constrained", {"formulation": "stabilised"}),
     "spook": ("constrained", {"formulation": "spook"}),
     "spook-raw": ("constrained", {"formulation": "spook", "spook_sigma": "raw"}),
+    "spook-wall-rows": ("constrained", {"formulation": "spook", "spook_walls": "constraints"}),
 }
 
 

@@ -70,6 +70,8 @@ def _fit_row(a, kid, h, support, dim, offsets, indices, x, length, periodic, p, 
                 M[r, c] += W * phi[r] * phi[c]
         sw += W
         sp += W * p[b]
+    if sw == 0.0:
+        return p[a]                         # no sample within the support: the row's own value
     shepard = sp / sw
     # Gaussian elimination with partial pivoting on the (dim+1) moment matrix
     scale = M[0, 0]

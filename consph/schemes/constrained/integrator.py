@@ -121,7 +121,7 @@ class Constrained(Scheme):
             raise ParameterError("unilateral", False, "True or None (auto) for a scene that declares FreeSurface()")
         self.unilateral = has_fs if params.unilateral is None else bool(params.unilateral)
         # constraint rows: the fluid, and with unilateral constraints the walls too (see module docstring)
-        self.nc = nc = pa.n if self.unilateral else nf
+        self.nc = nc = self.constraint_rows(pa.n, nf)
         # rows beyond the constraint rows sum over fluid neighbours only: no wall-wall pairs listed for them
         self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nc)
         nl = self.neighbours.update(self.x)
@@ -129,7 +129,7 @@ class Constrained(Scheme):
         self.rho = np.full(pa.n, self.rho0)
         density(nc, scene.kernel, scene.h, nl, self.m, scene.dim, self.rho[:nc])
         self.lam = np.zeros(pa.n)
-        self.lam[:nf] = pa.p[:nf] * self.m[:nf] / self.rho0    # an initial pressure field: lam = p V0
+        self.lam[:nf] = self.lam_of_p(pa.p[:nf], slice(0, nf))    # an initial pressure field: lam = p V0
         self.project = bool(np.all(scene.box.periodic)) and pa.n == nf
         # the declared terms (Monaghan's artificial viscosity with the speed av_speed: no sound speed here;
         # DensityDiffusion is not applied: the constrained density is a summation, not evolved) and the
@@ -152,6 +152,18 @@ class Constrained(Scheme):
                                            artificial=True)
         timestep.check_forced(self.params.dt, self.dt_limits())
 
+    def constraint_rows(self, n, nf):
+        """The number of constraint rows: the fluid, and with unilateral constraints the walls too."""
+        return n if self.unilateral else nf
+
+    def lam_of_p(self, p, rows):
+        """The multipliers (J) of pressures ``p`` (Pa) on ``rows``: lam = p m / rho0 (module docstring, 'Pressure')."""
+        return p * self.m[rows] / self.rho0
+
+    def p_of_lam(self, lam, rows):
+        """The pressures (Pa) of multipliers ``lam`` on ``rows``: p = lam rho0 / m, the inverse of lam_of_p."""
+        return lam * self.rho0 / self.m[rows]
+
     def state_owners(self):
         return [("", self), ("solver.", self.solver)]
 
@@ -168,7 +180,7 @@ class Constrained(Scheme):
         p = self.p.copy()
         wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, p, self.terms.body)
         sig = self.rho[nf:self.nc] / self.rho0 - 1.0
-        self.lam[nf:self.nc] = np.where(sig >= -1e-12, np.maximum(p[nf:], 0.0) * self.m[nf:self.nc] / self.rho0, 0.0)
+        self.lam[nf:self.nc] = np.where(sig >= -1e-12, self.lam_of_p(np.maximum(p[nf:], 0.0), slice(nf, self.nc)), 0.0)
 
     def rates(self, f):
         """RATES at the current state with the constraint force of the current lam, into f."""
@@ -224,7 +236,7 @@ class Constrained(Scheme):
     def pressure(self):
         """Pressure (Pa): p_j = lam_j rho0 / m_j on constraint rows; other walls extrapolated (Adami et al. 2012, Eq. 27)."""
         nf = self.nf
-        self.p[:self.nc] = self.lam[:self.nc] * self.rho0 / self.m[:self.nc]
+        self.p[:self.nc] = self.p_of_lam(self.lam[:self.nc], slice(0, self.nc))
         if self.walls and self.nc == nf:
             nl = self.neighbours.update(self.x)
             wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p, self.terms.body)

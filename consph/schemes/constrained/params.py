@@ -35,6 +35,12 @@ SPOOK_TARGETS = Registry("spook_sigma", {
     "raw": "the summation density's sigma",
 })
 
+# the SPOOK formulation's wall rows (consph.schemes.constrained.spook)
+SPOOK_WALLS = Registry("spook_walls", {
+    "constraints": "with a free surface the wall rows carry unilateral constraints of their own (as projection)",
+    "extrapolated": "the wall multipliers from the fluid's pressure (Adami et al. 2012, Eq. 27), the fluid rows alone solved",
+})
+
 PRECONDITIONERS = Registry("precond", {
     "auto": "consph.schemes.constrained.solver:AutoPrecond",
     "jacobi": "consph.schemes.constrained.solver:JacobiPrecond",
@@ -70,6 +76,9 @@ class SolverParams:
     spook_tau : [0, 100], formulation "spook": the relaxation time of a constraint violation, in steps (d = tau / dt)
     spook_sigma : formulation "spook": the constraint target, "mls" (the fluid rows' sigma by its linear-MLS
         fit, default) or "raw" (the summation density's sigma)
+    spook_walls : formulation "spook": a name of SPOOK_WALLS, how the walls carry pressure ("constraints":
+        wall rows are constraint rows with a free surface, as in projection; "extrapolated": lam_w = p_w m_w / rho0
+        with p_w the Adami et al. 2012 extrapolation of the fluid pressure, updated before RATES)
     spook_guard : (0, 1], formulation "spook": a step that starts with max sigma above it first projects the
         positions to max sigma <= spook_guard / 2 (a guard, not a stage)
     """
@@ -91,6 +100,7 @@ class SolverParams:
     spook_c_factor: float = 10.0
     spook_tau: float = 2.0
     spook_sigma: str = "mls"
+    spook_walls: str = "extrapolated"
     spook_guard: float = 0.05
 
     def __post_init__(self):
@@ -112,6 +122,7 @@ class SolverParams:
         check_range("spook_c_factor", self.spook_c_factor, 1.0, 1e4)
         check_range("spook_tau", self.spook_tau, 0.0, 100.0)
         SPOOK_TARGETS.check(self.spook_sigma)
+        SPOOK_WALLS.check(self.spook_walls)
         check_range("spook_guard", self.spook_guard, 0.0, 1.0, lo_open=True)
 
     @classmethod

@@ -41,6 +41,7 @@ from consph.schemes.constrained.constraints import density
 from consph.schemes.constrained.integrator import Constrained
 from consph.schemes.diagnostics import check_state
 from consph.schemes.integrate import advance
+from consph.sph.boundaries import wall_pressure
 from consph.sph.mls import mls_linear
 from consph.sph.rates import ramp_body
 from consph.sph.shifting import shift
@@ -54,6 +55,33 @@ class Spook(Constrained):
         """eps = 1 / (m c_eq^2) (1/J), c_eq = spook_c_factor u_ref, m the constraint rows' mean mass."""
         c = self.params.solver.spook_c_factor * self.scene.u_ref
         return 1.0 / (float(self.m[:self.nc].mean()) * c * c)
+
+    def lam_of_p(self, p, rows):
+        """lam = p m rho0 / rho^2: the constraint force -(lam_a m_b / m_a + lam_b) / rho0 grad_a W_ab is the SPH pressure
+        force -m_b (p_a / rho_a^2 + p_b / rho_b^2) grad_a W_ab exactly (a compliant constraint is compressed by
+        sigma ~ (u / c_eq)^2; projection's p = lam rho0 / m takes rho = rho0, within its tolerance)."""
+        return p * self.m[rows] * self.rho0 / self.rho[rows] ** 2
+
+    def p_of_lam(self, lam, rows):
+        """p = lam rho^2 / (rho0 m), the inverse of lam_of_p."""
+        return lam * self.rho[rows] ** 2 / (self.rho0 * self.m[rows])
+
+    def constraint_rows(self, n, nf):
+        """Constrained.constraint_rows; with spook_walls = "extrapolated" the fluid rows alone."""
+        return nf if self.params.solver.spook_walls == "extrapolated" else super().constraint_rows(n, nf)
+
+    def _wall_multipliers(self, nl):
+        """spook_walls = "extrapolated": lam_w = lam_of_p(max(p_w, 0)), p_w the wall pressure extrapolated from the
+        fluid's p = p_of_lam(lam) (Adami et al. 2012, Eq. 27, with the body force), rho_w from p_w by the EOS."""
+        nf = self.nf
+        p = self.p
+        p[:nf] = self.p_of_lam(self.lam[:nf], slice(0, nf))
+        wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, p, self.terms.body)
+        # the wall density of that pressure by the compliance's EOS, p = rho0 c_eq^2 sigma (as WCSPH's walls, Adami Eq. 28)
+        pw = np.maximum(p[nf:], 0.0)
+        c = self.params.solver.spook_c_factor * self.scene.u_ref
+        self.rho[nf:] = self.rho0 * (1.0 + pw / (self.rho0 * c * c))
+        self.lam[nf:] = self.lam_of_p(pw, slice(nf, None))
 
     def _sigma_fit(self, nl, sigma):
         """sigma[:nf] <- the linear-MLS fit of sigma over the fluid and the active wall rows, in place."""
@@ -85,8 +113,11 @@ class Spook(Constrained):
             sigma = self.rho[:nc] / self.rho0 - 1.0
             if sp.spook_sigma == "mls":
                 self._sigma_fit(nl, sigma)
-        # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n
+        # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n (spook_walls = "extrapolated": the wall
+        #    multipliers from the fluid's pressure first)
         ramp_body(s, self.terms.body, self.t)
+        if self.walls and nc == nf and sp.spook_walls == "extrapolated":
+            self._wall_multipliers(nl)
         self.rates(self.f)
         # 3. free velocity v* = v^n + dt f^n (v^n kept for the relaxation term)
         self._tmp[:] = self.v[:nf]
