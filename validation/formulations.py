@@ -9,7 +9,8 @@ to WCSPH's in the same rounds, steps, solver iterations per step, and the case's
 - ``dam-break``: the surge front's RMS error against Koshizuka & Oka (1996) (relative to a), the
   pressure noise at T = 1, 2, 3 (consph.analysis.pressure_filter.pressure_noise: RMS of p minus its
   linear-MLS fit over the fluid deeper than 3h, over rho0 g H);
-- ``hydrostatic``: the raw row-averaged and per-particle RMS pressure errors below 3h at t_end.
+- ``hydrostatic``: the raw row-averaged and per-particle RMS pressure errors below 3h at t_end;
+- any other case: its headline error.
 
     python validation/formulations.py --case dam-break --resolutions 40,80
     python validation/formulations.py --case hydrostatic --resolutions 20 --variants wcsph,projection,spook
@@ -35,6 +36,8 @@ def measures(case, m):
     e = m.get("errors", {})
     if case.startswith("dam-break"):
         keys = [k for k in e if k.startswith("front_rms_rel_koshizuka") or k.startswith("p_noise_rms")]
+    elif case != "hydrostatic":
+        keys = [m["headline_error"]] if m.get("headline_error") in e else []
     else:
         last = max((float(k.rsplit("_t", 1)[1]) for k in e if k.startswith("p_err_rms_below3h_t")), default=None)
         keys = [k for k in e if last is not None and k.endswith(f"_t{last:g}") and
@@ -45,7 +48,7 @@ def measures(case, m):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="dam-break")
-    ap.add_argument("--resolutions", default="40")
+    ap.add_argument("--resolutions", default="40", help="comma-separated; 'default': the case's own")
     ap.add_argument("--variants", default="wcsph,projection,spook")
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--t-end", type=float, default=None)
@@ -58,7 +61,7 @@ def main(argv=None):
     if unknown:
         raise SystemExit(f"--variants: unknown {unknown}; known: {', '.join(VARIANTS)}")
     table = []
-    for N in [int(r) for r in a.resolutions.split(",")]:
+    for N in [None if r == "default" else int(r) for r in a.resolutions.split(",")]:
         runs = {n: [] for n in names}
         for k in range(a.repeats):
             for n in names:

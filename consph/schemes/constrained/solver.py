@@ -312,24 +312,29 @@ class ConstraintSolver:
         self.sw = None
         coef = 0.5 * dt * dt
         y = 1.0 / (1.0 + 4.0 * d)
-        op = self.operator(nl, coef, 0.0, eps=2.0 * y * eps)
         w = v.copy()                               # v* - Y v^n on fluid rows, (1 - Y) v_wall on wall rows
         w[:nf] -= y * vn
         w[nf:] *= 1.0 - y
         jw = np.empty(nc)
-        j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, w, jw)
+        s = self.scene
+        j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), self.m, self.rho0,
+            w, jw)
         rhs = 0.5 * dt * jw + 2.0 * y * (sigma - eps * lam[:nc])
         tol = sp.vel_fraction * prm.tol
-        if self.unilateral:
-            x, it = self._qp(op, rhs, lam[:nc], tol)
-            x = np.maximum(lam[:nc] + x, self.lo) - lam[:nc]     # lam >= 0 exactly at the bound
-        else:
-            x = np.zeros(nc)                                    # lam^n is the warm start: dlam = 0
-            it = self._cg(op, rhs, x, tol)
-        minv_jt_pairs(nf, nc, op.gptr, op.gidx, op.gvec, self.m, x, self.tmp)      # M^-1 J^T dlam
-        v[:nf] -= dt * self.tmp
-        f -= self.tmp
-        lam[:nc] += x
+        it = 0
+        if np.abs(rhs).max() > tol:
+            # (else dlam = 0 meets the solve's stopping test, a steady or parallel flow: no operator)
+            op = self.operator(nl, coef, 0.0, eps=2.0 * y * eps)
+            if self.unilateral:
+                x, it = self._qp(op, rhs, lam[:nc], tol)
+                x = np.maximum(lam[:nc] + x, self.lo) - lam[:nc]     # lam >= 0 exactly at the bound
+            else:
+                x = np.zeros(nc)                                    # lam^n is the warm start: dlam = 0
+                it = self._cg(op, rhs, x, tol)
+            minv_jt_pairs(nf, nc, op.gptr, op.gidx, op.gvec, self.m, x, self.tmp)      # M^-1 J^T dlam
+            v[:nf] -= dt * self.tmp
+            f -= self.tmp
+            lam[:nc] += x
         res = self.residual(sigma)
         res0, _, k, its = guard if guard is not None else (res, res, 0, 0)
         self.stats["guards"] = self.stats.get("guards", 0) + (guard is not None)
