@@ -35,6 +35,11 @@ RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t
                           overrides={"order": "cell", "vtk_every": 50}), 60, True),
     "mprgp-sorted": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
                           overrides={"qp_solver": "mprgp", "order": "cell", "vtk_every": 8}), 7, True),
+    # the SPOOK formulation (issue 15), also across re-sorts
+    "spook": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                   overrides={"formulation": "spook", "vtk_every": 8}), 7, True),
+    "spook-sorted": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                          overrides={"formulation": "spook", "order": "cell", "vtk_every": 8}), 7, True),
     # OSQP: about 2 s per step here (its velocity QP runs to max_iter), so two steps at N = 4
     "osqp": (dict(case="dam-break", scheme="constrained", resolution=4, t_end=get_case("dam-break").t_of_T(0.1),
                   overrides={"qp_solver": "osqp"}), 1, False),

@@ -206,9 +206,9 @@ class DamBreak(Case):
         if snapshots:
             draw_snapshots(os.path.join(out, "snapshots.png"), snapshots)
         for T in self.snapshot_T[1:]:
-            # NaN: no snapshot at T (a run that ended earlier)
+            # None: no snapshot at T (a run that ended earlier)
             at = [sn["noise"] for sn in snapshots if abs(sn["T"] - T) <= 1e-6 * T]
-            errors[f"p_noise_rms_T{T:g}"] = at[0] if at else float("nan")
+            errors[f"p_noise_rms_T{T:g}"] = at[0] if at else None
         return errors
 
     def measure(self, sim, p):
