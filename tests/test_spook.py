@@ -9,7 +9,6 @@ positions when a step starts beyond its bound.
 import numpy as np
 import pytest
 
-from consph.errors import ParameterError
 from consph.schemes.constrained.constraints import density, jacobian
 from consph.schemes.constrained.integrator import Constrained
 from consph.schemes.constrained.params import ConstrainedParams, SolverParams
@@ -32,9 +31,10 @@ def _stirred_box(n=10, seed=2):
     return s
 
 
-def test_constrained_refuses_spook_without_its_step():
-    with pytest.raises(ParameterError, match="formulation"):
-        Constrained(periodic_box(6), ConstrainedParams(formulation="spook", dt=1e-3))
+def test_constrained_with_formulation_spook_is_a_spook():
+    sim = Constrained(periodic_box(8), ConstrainedParams(formulation="spook", dt=1e-3))
+    assert isinstance(sim, Spook)
+    assert type(Constrained(periodic_box(8), ConstrainedParams(formulation="projection", dt=1e-3))) is Constrained
 
 
 def test_spook_solve_satisfies_its_equation_dense_oracle():

@@ -96,16 +96,17 @@ class Constrained(Scheme):
                   formulation=p.formulation, stab_eps=p.stab_eps)
         if p.skin is not None:
             kw["skin"] = p.skin
-        if p.formulation == "spook":
-            from consph.schemes.constrained.spook import Spook      # its step (spook.py imports this module)
-            cls = Spook
         return cls(scene, ConstrainedParams(**kw))
+
+    def __new__(cls, scene, params):
+        """formulation "spook" builds :class:`consph.schemes.constrained.spook.Spook` (its own step)."""
+        if params.formulation == "spook" and cls is Constrained:
+            from consph.schemes.constrained.spook import Spook      # (spook.py imports this module)
+            cls = Spook
+        return super().__new__(cls)
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
-        if params.formulation == "spook" and type(self).step is Constrained.step:
-            raise ParameterError("formulation", "spook", "a scheme with SPOOK's step: "
-                                 "consph.schemes.constrained.spook.Spook (Constrained.from_case picks it)")
         pa = scene.particles
         self.x = scene.wrapped(pa.x)
         self.v, self.p, self.m, self.kind = pa.v.copy(), pa.p.copy(), pa.m.copy(), pa.kind.copy()
