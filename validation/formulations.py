@@ -6,19 +6,24 @@ rounds, alternating (WCSPH, then each formulation of the constrained scheme), ea
 ``--out/<case>_<N>/<variant>_<round>``.  Printed per variant: the median wall time and its ratio
 to WCSPH's in the same rounds, steps, solver iterations per step, and the case's errors:
 
-- ``dam-break``: the surge front's RMS error against Koshizuka & Oka (1996) (relative to a), the
-  pressure noise at T = 1, 2, 3 (consph.analysis.pressure_filter.pressure_noise: RMS of p minus its
-  linear-MLS fit over the fluid deeper than 3h, over rho0 g H);
+- ``dam-break``: the surge front's RMS error against Koshizuka & Oka (1996) (relative to a) and
+  against a converged reference run (``--reference``), the pressure noise at T = 1, 2, 3
+  (consph.analysis.pressure_filter.pressure_noise: RMS of p minus its linear-MLS fit over the fluid
+  deeper than 3h, over rho0 g H);
 - ``hydrostatic``: the raw row-averaged and per-particle RMS pressure errors below 3h at t_end;
 - any other case: its headline error.
 
-    python validation/formulations.py --case dam-break --resolutions 40,80
+    consph run dam-break --scheme wcsph --resolution 160 --out results/ref160      # the reference, ~6 min
+    python validation/formulations.py --case dam-break --resolutions 40,80 --reference results/ref160
     python validation/formulations.py --case hydrostatic --resolutions 20 --variants wcsph,projection,spook
 """
 import argparse
+import csv
 import json
 import os
 import statistics
+
+import numpy as np
 
 from consph.run.simulate import run_case
 
@@ -45,6 +50,20 @@ def measures(case, m):
     return {k: e[k] for k in sorted(keys)}
 
 
+def front_against(run_dir, ref_dir, T_max=3.0):
+    """(RMS, max) relative error of the surge front Z(T) of the run in ``run_dir`` against the run in ``ref_dir``
+    (a converged reference, e.g. N = 160), over T <= T_max, the reference interpolated linearly in T."""
+    def load(d):
+        with open(os.path.join(d, "timeseries.csv")) as fh:
+            rows = list(csv.DictReader(fh))
+        return np.array([float(r["T"]) for r in rows]), np.array([float(r["Z"]) for r in rows])
+    Tr, Zr = load(ref_dir)
+    T, Z = load(run_dir)
+    keep = (T <= T_max) & (T >= Tr.min()) & (T <= Tr.max())
+    rel = Z[keep] / np.interp(T[keep], Tr, Zr) - 1.0
+    return float(np.sqrt(np.mean(rel * rel))), float(np.abs(rel).max())
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="dam-break")
@@ -54,6 +73,8 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="overrides for every variant")
     ap.add_argument("--out", default="results/formulations")
+    ap.add_argument("--reference", default=None, help="dam-break: a run directory (e.g. WCSPH at N = 160) for the "
+                    "front error against a converged reference")
     a = ap.parse_args(argv)
     fixed = dict(kv.split("=", 1) for kv in a.set)
     names = a.variants.split(",")
@@ -79,6 +100,9 @@ def main(argv=None):
             row = dict(case=a.case, N=N, variant=n, status=ms[-1]["status"], wall_s=wall, ratio=wall / base,
                        steps=ms[-1]["n_steps"], iters_per_step=cs.get("vel_iters_per_step"),
                        gn_per_step=cs.get("gn_iters_per_step"), guards=cs.get("guards"), **measures(a.case, ms[-1]))
+            if a.reference:
+                row["front_rms_rel_reference"], row["front_max_rel_reference"] = front_against(
+                    os.path.join(a.out, f"{a.case}_{N}", f"{n}_{a.repeats - 1}"), a.reference)
             table.append(row)
             print(json.dumps(row), flush=True)
     os.makedirs(a.out, exist_ok=True)
