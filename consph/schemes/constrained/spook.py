@@ -100,19 +100,18 @@ class Spook(Constrained):
         nl = self.neighbour_lists()
         density(nc, s.kernel, s.h, nl, self.m, s.dim, self.rho[:nc])
         sigma = self.rho[:nc] / self.rho0 - 1.0
-        if sp.spook_sigma == "mls":
-            # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
-            self._sigma_fit(nl, sigma)
         guard = None
         if self.solver.residual(sigma) > sp.spook_guard:
-            # guard: the position projection of the projection formulation, to half the bound
+            # guard, on the summation density itself: the position projection of the projection formulation, to
+            # half the bound
             self.solver.x = self.x
             guard = self.solver._project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1,
                                                    self.t, tol=0.5 * sp.spook_guard)
             nl = self.neighbours.nl
             sigma = self.rho[:nc] / self.rho0 - 1.0
-            if sp.spook_sigma == "mls":
-                self._sigma_fit(nl, sigma)
+        if sp.spook_sigma == "mls":
+            # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
+            self._sigma_fit(nl, sigma)
         # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n (spook_walls = "extrapolated": the wall
         #    multipliers from the fluid's pressure first)
         ramp_body(s, self.terms.body, self.t)
