@@ -79,8 +79,10 @@ class SolverParams:
     spook_walls : formulation "spook": a name of SPOOK_WALLS, how the walls carry pressure ("constraints":
         wall rows are constraint rows with a free surface, as in projection; "extrapolated": lam_w = p_w m_w / rho0
         with p_w the Adami et al. 2012 extrapolation of the fluid pressure, updated before RATES)
-    spook_guard : (0, 1], formulation "spook": a step that starts with max sigma above it first projects the
-        positions to max sigma <= spook_guard / 2 (a guard, not a stage)
+    spook_p_tol : (0, 1], formulation "spook": the solve stops where its max residual, as a pressure error
+        rho0 c_eq^2 |r| / (2 Y), is below spook_p_tol rho0 u_ref^2
+    spook_guard : (0, 1], formulation "spook": a step that starts with max sigma above it (the summation density's)
+        first projects the positions to max sigma <= spook_guard / 2 (a guard, not a stage)
     """
     cg_fraction: float = 0.25
     vel_fraction: float = 0.1
@@ -101,7 +103,8 @@ class SolverParams:
     spook_tau: float = 2.0
     spook_sigma: str = "mls"
     spook_walls: str = "extrapolated"
-    spook_guard: float = 0.05
+    spook_p_tol: float = 1e-3
+    spook_guard: float = 0.08
 
     def __post_init__(self):
         check_range("cg_fraction", self.cg_fraction, 0.0, 1.0, lo_open=True)
@@ -123,6 +126,7 @@ class SolverParams:
         check_range("spook_tau", self.spook_tau, 0.0, 100.0)
         SPOOK_TARGETS.check(self.spook_sigma)
         SPOOK_WALLS.check(self.spook_walls)
+        check_range("spook_p_tol", self.spook_p_tol, 0.0, 1.0, lo_open=True)
         check_range("spook_guard", self.spook_guard, 0.0, 1.0, lo_open=True)
 
     @classmethod

@@ -320,7 +320,8 @@ class ConstraintSolver:
         j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), self.m, self.rho0,
             w, jw)
         rhs = 0.5 * dt * jw + 2.0 * y * (sigma - eps * lam[:nc])
-        tol = sp.vel_fraction * prm.tol
+        # the max residual whose pressure error rho0 c_eq^2 |r| / (2 Y) is spook_p_tol rho0 u_ref^2
+        tol = 2.0 * y * sp.spook_p_tol / sp.spook_c_factor ** 2
         it = 0
         if np.abs(rhs).max() > tol:
             # (else dlam = 0 meets the solve's stopping test, a steady or parallel flow: no operator)
