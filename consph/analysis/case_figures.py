@@ -5,6 +5,8 @@ loads it.  The sweep figures are consph.analysis.figures.
 """
 import numpy as np
 
+from consph.sph.particles import FLUID
+
 
 def _plt():
     import matplotlib
@@ -63,4 +65,62 @@ def draw_snapshots(path, snaps):
         ax.set_xticks([]), ax.set_yticks([])
     fig.colorbar(sc, ax=axes[0].tolist(), label="p (Pa)", shrink=0.8)
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def draw_centrelines(path, snap, ref_u=None, ref_v=None):
+    """The cavity's u(L/2, y) and v(x, L/2) of the snapshot ``snap`` (consph.cases.cavity.Cavity.snapshot:
+    ``line``, ``u_line``, ``v_line``, ``U``, ``L``, ``t``, ``Re``) against Ghia et al. (1982) (PNG);
+    ``ref_u`` (y, u / U) and ``ref_v`` (x, v / U): their Tables I and II, or None."""
+    plt = _plt()
+    U, L = snap["U"], snap["L"]
+    fig, (au, av) = plt.subplots(1, 2, figsize=(9, 4))
+    au.plot(snap["u_line"] / U, snap["line"] / L, "k-", label="consph")
+    av.plot(snap["line"] / L, snap["v_line"] / U, "k-", label="consph")
+    if ref_u is not None:
+        au.plot(ref_u[1], ref_u[0], "o", ms=4, mfc="none", label="Ghia et al. (1982), Table I")
+    if ref_v is not None:
+        av.plot(ref_v[0], ref_v[1], "o", ms=4, mfc="none", label="Ghia et al. (1982), Table II")
+    au.set(xlabel="u / U", ylabel="y / L", title=f"u on x = L/2, t = {snap['t']:.3g} s")
+    av.set(xlabel="x / L", ylabel="v / U", title=f"v on y = L/2, Re = {snap['Re']:g}")
+    for ax in (au, av):
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def draw_speed(path, snap):
+    """Speed / U of the snapshot ``snap`` (PNG): left, the particles coloured by it (walls grey, the lid
+    black); right, the Shepard-interpolated speed on the grid with the streamlines of the interpolated
+    velocity."""
+    plt = _plt()
+    U, L = snap["U"], snap["L"]
+    x, v, kind = snap["x"], snap["v"], snap["kind"]
+    f = kind == FLUID
+    lid = (~f) & (x[:, 1] > L)
+    speed = np.linalg.norm(v[f], axis=1) / U
+    vg = snap["v_grid"] / U
+    sg = np.linalg.norm(vg, axis=2)
+    vmax = max(float(speed.max()), 1e-12)
+    fig, (ap, ag) = plt.subplots(1, 2, figsize=(10, 4.4))
+    for ax in (ap, ag):
+        ax.scatter(x[~f & ~lid, 0], x[~f & ~lid, 1], s=4, c="0.7", marker="s", linewidths=0)
+        ax.scatter(x[lid, 0], x[lid, 1], s=4, c="k", marker="s", linewidths=0)
+        ax.set_aspect("equal")
+        ax.set(xlabel="x / L", ylabel="y / L")
+    n = max(int(round(np.sqrt(np.count_nonzero(f)))), 1)
+    sc = ap.scatter(x[f, 0], x[f, 1], s=max(2.0, 9000.0 / n ** 2), c=speed, cmap="viridis", vmin=0.0, vmax=vmax,
+                    linewidths=0)
+    ap.set_title(f"particles, t = {snap['t']:.3g} s (lid black)", fontsize=10)
+    ag.imshow(sg, origin="lower", extent=(0.0, L, 0.0, L), cmap="viridis", vmin=0.0, vmax=vmax,
+              interpolation="bilinear")
+    if np.all(np.isfinite(vg)) and np.any(sg > 0.0):
+        ag.streamplot(snap["grid"], snap["grid"], vg[:, :, 0], vg[:, :, 1], color="w", linewidth=0.6,
+                      density=1.2, arrowsize=0.6)
+    ag.set_xlim(ap.get_xlim()), ag.set_ylim(ap.get_ylim())
+    ag.set_title("Shepard-interpolated speed and streamlines", fontsize=10)
+    fig.colorbar(sc, ax=[ap, ag], label="|v| / U", shrink=0.85)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

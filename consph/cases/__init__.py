@@ -1,4 +1,5 @@
 """Registry of cases: ``CASES[name]`` is a :class:`~consph.cases.base.Case`."""
+from consph.cases.cavity import Cavity
 from consph.cases.channel import Couette, Poiseuille
 from consph.cases.dambreak import FrontPreset, ImpactPreset
 from consph.cases.tank import Hydrostatic, StillWaterPerturbed
@@ -6,7 +7,7 @@ from consph.cases.taylorgreen import TaylorGreen
 from consph.registry import Registry
 
 CASES = Registry("case", {c.name: c for c in (Poiseuille(), Couette(), FrontPreset(), ImpactPreset(), TaylorGreen(),
-                                               Hydrostatic(), StillWaterPerturbed())})
+                                               Hydrostatic(), StillWaterPerturbed(), Cavity())})
 
 
 def get_case(name):
