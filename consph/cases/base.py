@@ -1,5 +1,6 @@
 """What every case shares: its parameters (the ``--set`` names) and its interface."""
 import dataclasses
+import math
 from dataclasses import dataclass, field, fields
 
 from consph.errors import ParameterError, check_integer, check_range
@@ -8,6 +9,16 @@ from consph.schemes.constrained.params import FORMULATIONS, PRECONDITIONERS, QP_
 from consph.sph.kernels import get_kernel
 from consph.sph.terms import (DIFFUSION_FORMS, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
                               Gravity, Shifting, Viscosity, Walls)
+
+
+def nu_from_re(p, U, L, re_max):
+    """A case set by its Reynolds number: check ``p.Re`` in [1, re_max], set the frozen ``p.nu`` = U L / Re
+    (m^2/s; a ``nu`` given as well must agree)."""
+    check_range("Re", p.Re, 1.0, re_max)
+    nu = U * L / p.Re
+    if p.nu is not None and not math.isclose(p.nu, nu, rel_tol=1e-9):
+        raise ParameterError("nu", p.nu, f"U L / Re = {nu:g} (set Re instead)")
+    object.__setattr__(p, "nu", nu)
 
 
 @dataclass(frozen=True)

@@ -80,11 +80,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from consph.errors import ParameterError, check_range
+from consph.errors import check_range
 from consph.sph.particles import WALL
 from consph.sph.scene import (ArtificialViscosity, DensityDiffusion, SceneBuilder, Shifting, Viscosity,
                               Walls)
-from consph.cases.base import Case, CaseParams
+from consph.cases.base import Case, CaseParams, nu_from_re
 from consph.cases.references import load_reference
 from consph.analysis.case_figures import draw_centrelines, draw_speed
 
@@ -112,11 +112,7 @@ class CavityParams(CaseParams):
     output_dt: float = 0.1
 
     def __post_init__(self):
-        check_range("Re", self.Re, 1.0, 1e4)
-        nu = U * L / self.Re
-        if self.nu is not None and not math.isclose(self.nu, nu, rel_tol=1e-9):
-            raise ParameterError("nu", self.nu, f"U L / Re = {nu:g} (set Re instead)")
-        object.__setattr__(self, "nu", nu)
+        nu_from_re(self, U, L, 1e4)
         super().__post_init__()
         check_range("output_dt", self.output_dt, 1e-3, 10.0)
 

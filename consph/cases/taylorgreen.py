@@ -59,7 +59,7 @@ from consph.analysis import analytic
 from consph.errors import ParameterError, check_range
 from consph.sph.neighbours import Box, build
 from consph.sph.scene import DensityDiffusion, SceneBuilder, Shifting, Viscosity
-from consph.cases.base import Case, CaseParams
+from consph.cases.base import Case, CaseParams, nu_from_re
 
 U, L, RHO0 = 1.0, 1.0, 1.0
 
@@ -97,11 +97,7 @@ class TaylorGreenParams(CaseParams):
     shifting_scale: str = "global"
 
     def __post_init__(self):
-        check_range("Re", self.Re, 1.0, 1e6)
-        nu = U * L / self.Re
-        if self.nu is not None and not math.isclose(self.nu, nu, rel_tol=1e-9):
-            raise ParameterError("nu", self.nu, f"U L / Re = {nu:g} (set Re instead)")
-        object.__setattr__(self, "nu", nu)
+        nu_from_re(self, U, L, 1e6)
         super().__post_init__()
         check_range("output_dt", self.output_dt, 1e-3, 10.0)
         check_range("p_background", self.p_background, 0.0, 100.0)

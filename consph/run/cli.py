@@ -40,19 +40,24 @@ def parse_sets(items):
 
 
 def _parser():
-    ap = argparse.ArgumentParser(prog="consph", description="SPH with constrained incompressibility")
+    from consph.run.docs import option_help
+    ap = argparse.ArgumentParser(prog="consph", description="SPH with constrained incompressibility "
+                                 "(every option, parameter and output: docs/conventions.md)")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sub.add_parser("cases", help="list the cases")
-    r = sub.add_parser("run", help="run a case")
-    r.add_argument("case")
-    r.add_argument("--scheme", default=None)
-    r.add_argument("--resolution", type=int, default=None)
-    r.add_argument("--t-end", type=float, default=None)
-    r.add_argument("--out", default=None)
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    pa = sub.add_parser("params", help="list a case's --set parameters with their defaults, units and ranges")
+    pa.add_argument("case", help=option_help("params").get("CASE"))
+    h = option_help("run")
+    r = sub.add_parser("run", help="run a case", description="Run a case; `consph params CASE` lists its --set names.")
+    r.add_argument("case", help=h.get("CASE"))
+    r.add_argument("--scheme", default=None, help=h.get("--scheme"))
+    r.add_argument("--resolution", type=int, default=None, help=h.get("--resolution"))
+    r.add_argument("--t-end", type=float, default=None, help=h.get("--t-end"))
+    r.add_argument("--out", default=None, help=h.get("--out"))
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=h.get("--set"))
     r.add_argument("--checkpoint-every", type=int, default=0, metavar="K",
-                   help="write a checkpoint into DIR/checkpoints every K steps (0: none)")
-    r.add_argument("--quiet", action="store_true")
+                   help=h.get("--checkpoint-every", "write a checkpoint into DIR/checkpoints every K steps (0: none)"))
+    r.add_argument("--quiet", action="store_true", help=h.get("--quiet"))
     rs = sub.add_parser("restart", help="continue a run from its latest checkpoint")
     rs.add_argument("dir")
     rs.add_argument("--t-end", type=float, default=None)
@@ -70,6 +75,26 @@ def _parser():
     w.add_argument("--executor", default="local", help="local, dask:ADDRESS or mpi")
     w.add_argument("--out", default=None)
     return ap
+
+
+def _params(case):
+    """Print every --set name of ``case``: its default for that case, units, range and meaning (the last three
+    from docs/conventions.md; the names and defaults from the case's parameter class)."""
+    import dataclasses
+    from consph.cases import get_case
+    from consph.run.docs import parameter_rows
+    c = get_case(case)
+    p = c.Params()
+    defaults = {f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.name != "solver"}
+    defaults.update({f.name: getattr(p.solver, f.name) for f in dataclasses.fields(p.solver)})
+    docs = parameter_rows(c.name)
+    width = max(len(n) for n in defaults) + 2
+    for name in c.Params.set_names():
+        units, rng, meaning = docs.get(name, ("", "", ""))
+        print(f"{name:{width}s}{defaults[name]!s:14s} {units or '-':10s} {rng or '-':24s} {meaning}")
+    if not docs:
+        print("(units, ranges and meanings: docs/conventions.md, not found beside this installation)")
+    return 0
 
 
 def parse_sweeps(items):
@@ -92,6 +117,8 @@ def main(argv=None):
             for c in CASES.values():
                 print(f"{c.name:{width}s}{c.description} [default scheme {c.default_scheme}]")
             return 0
+        if args.cmd == "params":
+            return _params(args.case)
         if args.cmd == "stability":
             return _stability(args)
         if args.cmd == "sweep":

@@ -308,7 +308,7 @@ class ConstraintSolver:
         (to v^{n+1}), ``f`` (to carry lam^{n+1}) and ``lam`` in place; returns the step's record.
         """
         t0 = time.perf_counter()
-        prm, sp, nf, nc = self.params, self.settings, self.nf, self.nc
+        sp, nf, nc = self.settings, self.nf, self.nc
         self.sw = None
         coef = 0.5 * dt * dt
         y = 1.0 / (1.0 + 4.0 * d)
