@@ -5,31 +5,38 @@ density constraints sigma_j = rho_j / rho0 - 1 are made compliant, with a compli
 relaxation time tau, and one linear(ised) solve per step gives the multipliers; the positions
 follow from the new velocities (symplectic Euler, first order in time).  One step:
 
-1. constraints at r^n: neighbour lists, summation density, sigma^n; with spook_sigma = "mls" (default)
-   the fluid rows' sigma^n is replaced by its linear-MLS fit (consph.sph.mls; the density
-   reinitialisation of Colagrossi & Landrini 2003, Sec. 2.4, applied to the constraint's target).
-   Guard: a step starting with max sigma > spook_guard first projects the positions to spook_guard / 2
-2. RATES       f^n = f(r^n, v^n; lam^n)
+1. constraints at r^n: neighbour lists, summation density, sigma^n.  Guard: a step whose summation
+   density has max sigma > spook_guard first projects the positions to spook_guard / 2.  With
+   spook_sigma = "mls" (default) the fluid rows' sigma^n is then replaced by its linear-MLS fit
+   (consph.sph.mls; the density reinitialisation of Colagrossi & Landrini 2003, Sec. 2.4, applied
+   to the constraint's target)
+2. RATES       f^n = f(r^n, v^n; lam^n); with spook_walls = "extrapolated" (default) the wall
+               multipliers first from the fluid's pressure (Adami et al. 2012, Eq. 27)
 3. free velocity v* = v^n + dt f^n
 4. SOLVE       (A + 2 Y eps I) dlam = (dt/2) J (v* - Y v^n) + 2 Y sigma^n - 2 Y eps lam^n,
                A = (dt^2/2) J M^-1 J^T, Y = 1 / (1 + 4 tau / dt); v^{n+1} = v* - dt M^-1 J^T dlam,
-               lam^{n+1} = lam^n + dlam (lam^n is the warm start); unilateral rows lam^{n+1} >= 0
+               lam^{n+1} = lam^n + dlam (lam^n is the warm start); unilateral rows lam^{n+1} >= 0;
+               the solve stops at a residual whose pressure error is spook_p_tol rho0 u_ref^2
 5. positions   r^{n+1} = r^n + dt v^{n+1}  (5b: the scene's shifting, if declared)
 
 The compliance is given as an equivalent sound speed, eps = 1 / (m c_eq^2) with c_eq =
-spook_c_factor u_ref: at rest lam = sigma / eps, so p = lam rho0 / m = rho0 c_eq^2 sigma, a
-linear EOS at c_eq on every mode, the near-null ones of A included (there lam ~ rhs / eps).
-The fit matters because the particle-scale part of the summation density lies mostly in A's
-near-null band, where lam = sigma / eps would show it as pressure noise while exerting no force;
-J v has no component in A's null space, so with a smooth sigma the multipliers carry none.
-tau = spook_tau dt.  Against the ``projection`` formulation: no position projection (the
-relaxation term 2 Y sigma replaces it), one solve instead of two, a physical compliance instead
-of 1e-6 of diag A, the multipliers warm-started from lam^n, and a first-order integrator.
+spook_c_factor u_ref: at rest lam = sigma / eps, a linear EOS p = rho0 c_eq^2 sigma on every
+mode, the near-null ones of A included (there lam ~ rhs / eps).  The pressure of a multiplier is
+p = lam rho^2 / (rho0 m), the SPH pressure whose force equals the constraint force (the compliant
+constraint is compressed by sigma ~ (u / c_eq)^2).  The fit matters because the particle-scale
+part of the summation density lies mostly in A's near-null band, where lam = sigma / eps would
+show it as pressure noise while exerting no force; J v has no component in A's null space, so
+with a smooth sigma the multipliers carry none.  tau = spook_tau dt.  Against the ``projection``
+formulation: no position projection (the relaxation term 2 Y sigma replaces it), one solve
+instead of two, a physical compliance instead of 1e-6 of diag A, the multipliers warm-started
+from lam^n, walls from the fluid, and a first-order integrator.  Measurements:
+docs/decisions.md, 'SPOOK formulation'.
 
 References
 ----------
 - Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526
   (Eq. 9-10: the SPOOK stepper with the compliance and the relaxation).
+- Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
 - Colagrossi, A. & Landrini, M. (2003), Numerical simulation of interfacial flows by smoothed particle
   hydrodynamics, J. Comput. Phys. 191, 448-475 (Sec. 2.4: the MLS density reinitialisation).
 - Lacoursiere, C. (2007), Ghosts and machines: regularized variational methods for interactive
