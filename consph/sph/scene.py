@@ -157,7 +157,12 @@ class SceneBuilder:
         return math.ceil(get_kernel(kernel).support * h_factor - 1e-9)
 
     def add_particles(self, x, kind=FLUID, v=None):
-        """Particles at positions ``x`` (n, dim) of one kind, with velocity v."""
+        """Particles at positions ``x`` (n, dim) of one kind, with velocity v (m/s; None: at rest).
+
+        Walls: ``kind=WALL`` with a tangential ``v`` is a sliding wall (a lid, a belt): its particles stay in
+        place and the no-slip condition mirrors the fluid about their velocity (Adami et al. 2012, Eqs. 22-23);
+        ``kind=MOVING_WALL`` particles advance with ``v`` every step (a body that moves).  The same ``kind``
+        and ``v`` apply to every ``add_*`` element below."""
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
         self._parts.append((x, kind, v))
         return self
