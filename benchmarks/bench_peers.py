@@ -17,6 +17,12 @@ Each repeat runs every code once (A, B, C, A, B, C), one thread unless ``--threa
 min and median per code and end time, and our ratio to each peer (median over median).
 
     python benchmarks/bench_peers.py [--peers /tmp/peers] [--t-end 0.1,0.3] [--repeats 2] [--threads 1]
+
+``--ratios``: instead, the incompressible / WCSPH whole-run wall-time ratio within each code (issue 15),
+alternating, ``--repeats`` times: consph's constrained scheme (formulations projection and spook) over its
+WCSPH on the dam break at N = 40 to its end (metrics.json wall_time_s); PySPH's dam_break_2d with
+``--scheme sisph`` over ``wcsph`` (dx = 0.03, t = 0.5 s, "Run took"); SPlisHSPlasH's DFSPH over its WCSPH
+(14,161 particles, t = 0.5 s, the run's wall time).
 """
 import argparse
 import glob
@@ -97,12 +103,93 @@ def splash(peers, t_end, threads, work):
     return json.loads(line[-1][7:])["particle_steps_per_s"]
 
 
+# ----------------------------------------------------------------------------- incompressible / WCSPH, same code
+def consph_wall(scheme, sets, threads, work, N=40):
+    """Whole-run wall time (s, metrics.json wall_time_s) of ``consph run dam-break`` at resolution N to its end."""
+    out = Path(work) / "consph_ratio"
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = [sys.executable, "-m", "consph.run.cli", "run", "dam-break", "--scheme", scheme, "--resolution", str(N),
+           "--out", str(out), "--quiet", *[a for kv in sets for a in ("--set", kv)]]
+    subprocess.run(cmd, check=True, env=env_threads(threads), capture_output=True)
+    return json.loads((out / "metrics.json").read_text())["wall_time_s"]
+
+
+def pysph_wall(peers, scheme, threads, work, dx=0.03, t_end=0.5):
+    """PySPH's dam_break_2d with ``--scheme`` at dx, to t_end: its "Run took" (s)."""
+    py = Path(peers) / "venv" / "bin" / "python"
+    out = Path(work) / f"pysph_{scheme}"
+    shutil.rmtree(out, ignore_errors=True)
+    env = dict(env_threads(threads), HOME=f"{peers}/home", MPLCONFIGDIR=f"{peers}/home/mpl")
+    cmd = [str(py), str(SHARED / "pysph_dam_break_2d.py"), "--scheme", scheme, "--dx", str(dx), "--tf", str(t_end),
+           "--pfreq", "100000", "-d", str(out)]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=work)
+    text = p.stdout + p.stderr + "".join(Path(f).read_text() for f in glob.glob(str(out / "*.log")))
+    took = re.findall(r"Run took:?\s*([0-9.]+)\s*secs", text)
+    if p.returncode != 0 or not took:
+        raise RuntimeError(f"PySPH {scheme} failed or no 'Run took':\n{text[-2000:]}")
+    return float(took[-1])
+
+
+def splash_wall(peers, method, threads, work, tag="r00625", t_end=0.5):
+    """SPlisHSPlasH's 2D dam break (``method`` DFSPH or WCSPH, 14,161 particles at r00625) to t_end: the stepping
+    loop's wall time (s)."""
+    py = Path(peers) / "venv" / "bin" / "python"
+    scene = Path(peers) / "scenes" / f"DamBreak2D_{method}_{tag}.json"
+    if not scene.exists():
+        subprocess.run([str(py), str(SHARED / "splash_scenes.py")], check=True, env=dict(os.environ, PEERS=str(peers)),
+                       capture_output=True)
+    lib = "/lib/x86_64-linux-gnu"
+    env = dict(env_threads(threads), LD_PRELOAD=f"{lib}/libGLdispatch.so.0 {lib}/libOpenGL.so.0 {lib}/libGLX.so.0 "
+                                                 f"{lib}/libGL.so.1")
+    out = Path(work) / f"splash_{method}"
+    shutil.rmtree(out, ignore_errors=True)
+    p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out)], env=env,
+                       capture_output=True, text=True)
+    line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
+    if p.returncode != 0 or not line:
+        raise RuntimeError(f"SPlisHSPlasH {method} failed:\n{(p.stdout + p.stderr)[-2000:]}")
+    return json.loads(line[-1][7:])["total_run_s"]
+
+
+def ratios(a, have_pysph, have_splash):
+    """The incompressible / WCSPH whole-run wall-time ratio of each code, runs alternating, medians."""
+    pairs = {"consph projection / WCSPH (dam break N = 40)": (
+                 lambda w: consph_wall("constrained", ["formulation=projection"], a.threads, w),
+                 lambda w: consph_wall("wcsph", [], a.threads, w)),
+             "consph spook / WCSPH (dam break N = 40)": (
+                 lambda w: consph_wall("constrained", ["formulation=spook"], a.threads, w),
+                 lambda w: consph_wall("wcsph", [], a.threads, w))}
+    if have_pysph:
+        pairs["PySPH SISPH / WCSPH (dam_break_2d, dx = 0.03, t = 0.5 s)"] = (
+            lambda w: pysph_wall(a.peers, "sisph", a.threads, w), lambda w: pysph_wall(a.peers, "wcsph", a.threads, w))
+    if have_splash:
+        pairs["SPlisHSPlasH DFSPH / WCSPH (14,161 particles, t = 0.5 s)"] = (
+            lambda w: splash_wall(a.peers, "DFSPH", a.threads, w), lambda w: splash_wall(a.peers, "WCSPH", a.threads, w))
+    work = tempfile.mkdtemp(prefix="peers-")
+    try:
+        res = {name: ([], []) for name in pairs}
+        for k in range(a.repeats):
+            for name, (inc, wc) in pairs.items():
+                ti, tw = inc(work), wc(work)
+                res[name][0].append(ti)
+                res[name][1].append(tw)
+                print(f"repeat {k + 1}: {name:58s} {ti:8.2f} s / {tw:8.2f} s = {ti / tw:.2f}", flush=True)
+        print(f"\nincompressible / WCSPH whole-run wall time, {a.threads} thread(s), median (min .. max ratio)")
+        for name, (ti, tw) in res.items():
+            r = [x / y for x, y in zip(ti, tw)]
+            print(f"  {name:58s} {statistics.median(ti) / statistics.median(tw):.2f} ({min(r):.2f} .. {max(r):.2f})")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--peers", default=os.environ.get("PEERS", "/tmp/peers"))
     ap.add_argument("--t-end", default="0.1,0.3")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--ratios", action="store_true", help="the incompressible / WCSPH whole-run wall-time ratio of "
+                    "each code instead of the WCSPH rates")
     a = ap.parse_args(argv)
     py = Path(a.peers) / "venv" / "bin" / "python"
     codes = {"consph WCSPH (Antuono)": lambda t, w: consph(t, a.threads, w),
@@ -116,6 +203,8 @@ def main(argv=None):
         codes["SPlisHSPlasH WCSPH"] = lambda t, w: splash(a.peers, t, a.threads, w)
     else:
         print(f"SPlisHSPlasH: not installed under {a.peers} (skipped)")
+    if a.ratios:
+        return ratios(a, "PySPH WCSPH" in codes, "SPlisHSPlasH WCSPH" in codes)
     work = tempfile.mkdtemp(prefix="peers-")
     try:
         for t in (float(v) for v in a.t_end.split(",")):
