@@ -81,9 +81,10 @@ def _pysph_steps(out, text):
     return max(its)
 
 
-def splash(peers, t_end, threads, work):
+def _splash_run(peers, scene_name, t_end, threads, work):
+    """One headless SPlisHSPlasH run of $PEERS/scenes/``scene_name`` to t_end: its RESULT dict (splash_bench.py)."""
     py = Path(peers) / "venv" / "bin" / "python"
-    scene = Path(peers) / "scenes" / "DamBreak2D_WCSPH_r0078.json"
+    scene = Path(peers) / "scenes" / scene_name
     if not scene.exists():
         subprocess.run([str(py), str(SHARED / "splash_scenes.py")], check=True, env=dict(os.environ, PEERS=str(peers)),
                        capture_output=True)
@@ -93,14 +94,18 @@ def splash(peers, t_end, threads, work):
     lib = "/lib/x86_64-linux-gnu"
     env = dict(env_threads(threads), LD_PRELOAD=f"{lib}/libGLdispatch.so.0 {lib}/libOpenGL.so.0 {lib}/libGLX.so.0 "
                                                  f"{lib}/libGL.so.1")
-    out = Path(work) / "splash"
+    out = Path(work) / ("splash_" + scene.stem)
     shutil.rmtree(out, ignore_errors=True)
     p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out)], env=env,
                        capture_output=True, text=True)
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
     if p.returncode != 0 or not line:
-        raise RuntimeError(f"SPlisHSPlasH run failed:\n{(p.stdout + p.stderr)[-2000:]}")
-    return json.loads(line[-1][7:])["particle_steps_per_s"]
+        raise RuntimeError(f"SPlisHSPlasH run of {scene.name} failed:\n{(p.stdout + p.stderr)[-2000:]}")
+    return json.loads(line[-1][7:])
+
+
+def splash(peers, t_end, threads, work):
+    return _splash_run(peers, "DamBreak2D_WCSPH_r0078.json", t_end, threads, work)["particle_steps_per_s"]
 
 
 # ----------------------------------------------------------------------------- incompressible / WCSPH, same code
@@ -131,24 +136,9 @@ def pysph_wall(peers, scheme, threads, work, dx=0.03, t_end=0.5):
 
 
 def splash_wall(peers, method, threads, work, tag="r00625", t_end=0.5):
-    """SPlisHSPlasH's 2D dam break (``method`` DFSPH or WCSPH, 14,161 particles at r00625) to t_end: the stepping
-    loop's wall time (s)."""
-    py = Path(peers) / "venv" / "bin" / "python"
-    scene = Path(peers) / "scenes" / f"DamBreak2D_{method}_{tag}.json"
-    if not scene.exists():
-        subprocess.run([str(py), str(SHARED / "splash_scenes.py")], check=True, env=dict(os.environ, PEERS=str(peers)),
-                       capture_output=True)
-    lib = "/lib/x86_64-linux-gnu"
-    env = dict(env_threads(threads), LD_PRELOAD=f"{lib}/libGLdispatch.so.0 {lib}/libOpenGL.so.0 {lib}/libGLX.so.0 "
-                                                 f"{lib}/libGL.so.1")
-    out = Path(work) / f"splash_{method}"
-    shutil.rmtree(out, ignore_errors=True)
-    p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out)], env=env,
-                       capture_output=True, text=True)
-    line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
-    if p.returncode != 0 or not line:
-        raise RuntimeError(f"SPlisHSPlasH {method} failed:\n{(p.stdout + p.stderr)[-2000:]}")
-    return json.loads(line[-1][7:])["total_run_s"]
+    """SPlisHSPlasH's 2D dam break (``method`` DFSPH or WCSPH, 14,161 particles at r00625) to t_end: the run's
+    wall time (s)."""
+    return _splash_run(peers, f"DamBreak2D_{method}_{tag}.json", t_end, threads, work)["total_run_s"]
 
 
 def ratios(a, have_pysph, have_splash):
