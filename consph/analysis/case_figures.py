@@ -15,6 +15,16 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, axes, path):
+    """Legends and grids on ``axes``, then the figure into ``path`` (PNG, 120 dpi), closed."""
+    for ax in axes:
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def _series(rows, key):
     return np.array([r["T"] for r in rows]), np.array([r[key] for r in rows])
 
@@ -42,12 +52,7 @@ def draw_histories(path, rows, case, refs):
     axes[0].set(xlabel="T", ylabel="Z = x_front / length", title=f"{case.name}: surge front")
     if probes:
         axes[1].set(xlabel="T", ylabel="p / (rho g H)", title="downstream wall pressure")
-    for ax in axes:
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, axes, path)
 
 
 def draw_snapshots(path, snaps):
@@ -83,12 +88,7 @@ def draw_centrelines(path, snap, ref_u=None, ref_v=None):
         av.plot(ref_v[0], ref_v[1], "o", ms=4, mfc="none", label="Ghia et al. (1982), Table II")
     au.set(xlabel="u / U", ylabel="y / L", title=f"u on x = L/2, t = {snap['t']:.3g} s")
     av.set(xlabel="x / L", ylabel="v / U", title=f"v on y = L/2, Re = {snap['Re']:g}")
-    for ax in (au, av):
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(plt, fig, (au, av), path)
 
 
 def draw_speed(path, snap):
