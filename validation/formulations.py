@@ -25,6 +25,7 @@ import statistics
 
 import numpy as np
 
+from consph.cases.references import compare_front
 from consph.run.simulate import run_case
 
 VARIANTS = {
@@ -52,16 +53,14 @@ def measures(case, m):
 
 def front_against(run_dir, ref_dir, T_max=3.0):
     """(RMS, max) relative error of the surge front Z(T) of the run in ``run_dir`` against the run in ``ref_dir``
-    (a converged reference, e.g. N = 160), over T <= T_max, the reference interpolated linearly in T."""
-    def load(d):
+    (a converged reference, e.g. N = 160), over T <= T_max (consph.cases.references.compare_front)."""
+    def rows(d):
         with open(os.path.join(d, "timeseries.csv")) as fh:
-            rows = list(csv.DictReader(fh))
-        return np.array([float(r["T"]) for r in rows]), np.array([float(r["Z"]) for r in rows])
-    Tr, Zr = load(ref_dir)
-    T, Z = load(run_dir)
-    keep = (T <= T_max) & (T >= Tr.min()) & (T <= Tr.max())
-    rel = Z[keep] / np.interp(T[keep], Tr, Zr) - 1.0
-    return float(np.sqrt(np.mean(rel * rel))), float(np.abs(rel).max())
+            return [{"T": float(r["T"]), "Z": float(r["Z"])} for r in csv.DictReader(fh)]
+    ref = rows(ref_dir)
+    e = compare_front(rows(run_dir), [("reference", ref_dir, np.array([r["T"] for r in ref]),
+                                       np.array([r["Z"] for r in ref]))], T_max)
+    return e["front_rms_rel_reference"], e["front_max_rel_reference"]
 
 
 def main(argv=None):

@@ -67,16 +67,16 @@ def filtered_pressure(sim, p=None):
     return out
 
 
-def pressure_noise(sim, scale, depth_min):
+def pressure_noise(sim, scale, depth_min, p=None):
     """RMS of p - p_f (the linear-MLS fit) over the fluid deeper than ``depth_min`` (m) below the local
-    surface, over ``scale`` (Pa); NaN where no particle is that deep.
+    surface, over ``scale`` (Pa); NaN where no particle is that deep.  ``p`` (N,): sim.pressure() if None.
 
     The local surface of a fluid particle is the highest fluid centre in its column of width dx
     (plus dx / 2); p is the pressure the scheme outputs (sim.pressure()), unfiltered.  A field that is
     smooth on the kernel scale reads ~0; a checkerboard reads its amplitude.
     """
     nf, dx = sim.nf, sim.scene.dx
-    p = sim.pressure().copy()
+    p = sim.pressure().copy() if p is None else p
     x = sim.x[:nf]
     col = np.floor(x[:, 0] / dx).astype(np.int64)
     col -= col.min()

@@ -193,9 +193,9 @@ class DamBreak(Case):
     def snapshot(self, sim, p):
         """The state drawn in snapshots.png and its pressure noise (consph.analysis.pressure_filter.pressure_noise:
         RMS of p minus its linear-MLS fit, fluid deeper than 3h, over rho0 g H)."""
-        noise = pressure_noise(sim, RHO0 * G * self.height, 3.0 * sim.scene.h)
-        return {"T": self.T_of(sim.t), "x": sim.x.copy(), "p": sim.pressure().copy(), "kind": sim.kind.copy(),
-                "noise": noise}
+        p_now = sim.pressure().copy()
+        return {"T": self.T_of(sim.t), "x": sim.x.copy(), "p": p_now, "kind": sim.kind.copy(),
+                "noise": pressure_noise(sim, RHO0 * G * self.height, 3.0 * sim.scene.h, p_now)}
 
     def finish(self, out, rows, snapshots, p):
         errors = {}

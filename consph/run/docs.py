@@ -25,8 +25,10 @@ def tables(path=_PATH):
         if m:
             heading, header = m.group(1), None
             continue
-        if heading is None or not line.startswith("|"):
-            header = None if not line.startswith("|") else header
+        if not line.startswith("|"):
+            header = None                            # a table ends at its first other line
+            continue
+        if heading is None:
             continue
         cells = [c.strip().replace("`", "") for c in line.strip().strip("|").split("|")]
         if header is None:

@@ -79,12 +79,12 @@ class Constrained(Scheme):
     SCRATCH = ("_f_new", "_drho", "_tmp")
     ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
     MEMORY = (450.0, 24.0)     # int32 lists and pair gradients (pair vectors from positions; 48 with rij, dist)
+    RECORD_COLUMNS = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
+                      "active", "solve_s")
 
     @classmethod
     def default_skin(cls):
         return ConstrainedParams.skin
-    RECORD_COLUMNS = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
-                      "active", "solve_s")
 
     @classmethod
     def from_case(cls, scene, p):

@@ -341,6 +341,13 @@ class ConstraintSolver:
         self.stats["guards"] = self.stats.get("guards", 0) + (guard is not None)
         return self._record(step, t, dt, res0, res, k, its, it, lam, t0)
 
+    def guard(self, dt, x, rho, lam, neighbours, step, t, tol):
+        """The position projection alone, to max |sigma| <= ``tol`` (formulation "spook"'s guard); returns
+        (residual before, residual after, iterations, inner iterations)."""
+        self.sw = None
+        self.x = x
+        return self._project_positions(dt, x, rho, lam, neighbours, step, t, tol=tol)
+
     def _project_positions(self, dt, x, rho, lam_all, neighbours, step, t, tol=None):
         """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol
         (default: params.tol).

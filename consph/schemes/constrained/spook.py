@@ -58,10 +58,13 @@ class Spook(Constrained):
     """:class:`~consph.schemes.constrained.integrator.Constrained` with SPOOK's step (module docstring);
     the same state, outputs and checkpoints."""
 
+    def c_eq(self):
+        """The compliance's equivalent sound speed c_eq = spook_c_factor u_ref (m/s)."""
+        return self.params.solver.spook_c_factor * self.scene.u_ref
+
     def compliance(self):
-        """eps = 1 / (m c_eq^2) (1/J), c_eq = spook_c_factor u_ref, m the constraint rows' mean mass."""
-        c = self.params.solver.spook_c_factor * self.scene.u_ref
-        return 1.0 / (float(self.m[:self.nc].mean()) * c * c)
+        """eps = 1 / (m c_eq^2) (1/J), m the constraint rows' mean mass."""
+        return 1.0 / (float(self.m[:self.nc].mean()) * self.c_eq() ** 2)
 
     def lam_of_p(self, p, rows):
         """lam = p m rho0 / rho^2: the constraint force -(lam_a m_b / m_a + lam_b) / rho0 grad_a W_ab is the SPH pressure
@@ -86,7 +89,7 @@ class Spook(Constrained):
         wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, p, self.terms.body)
         # the wall density of that pressure by the compliance's EOS, p = rho0 c_eq^2 sigma (as WCSPH's walls, Adami Eq. 28)
         pw = np.maximum(p[nf:], 0.0)
-        c = self.params.solver.spook_c_factor * self.scene.u_ref
+        c = self.c_eq()
         self.rho[nf:] = self.rho0 * (1.0 + pw / (self.rho0 * c * c))
         self.lam[nf:] = self.lam_of_p(pw, slice(nf, None))
 
@@ -111,9 +114,8 @@ class Spook(Constrained):
         if self.solver.residual(sigma) > sp.spook_guard:
             # guard, on the summation density itself: the position projection of the projection formulation, to
             # half the bound
-            self.solver.x = self.x
-            guard = self.solver._project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1,
-                                                   self.t, tol=0.5 * sp.spook_guard)
+            guard = self.solver.guard(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1, self.t,
+                                      0.5 * sp.spook_guard)
             nl = self.neighbours.nl
             sigma = self.rho[:nc] / self.rho0 - 1.0
         if sp.spook_sigma == "mls":
