@@ -128,6 +128,16 @@ class Kernel:
         """dW/dr(r, h) in 1/m^(dim+1)."""
         return _dw_array(self.kid, np.asarray(r, dtype=np.float64), float(h), int(dim))
 
+    def lattice_sum(self, dx, h, dim):
+        """sum_k W(|k| dx, h) dx^dim over the square/cubic lattice points k (self term included),
+        dimensionless: the kernel sum of a full support at spacing ``dx`` (m), 1 up to the
+        discretisation error of the partition of unity."""
+        n = int(np.ceil(self.support * h / dx))
+        axis = np.arange(-n, n + 1, dtype=np.float64) * dx
+        grids = np.meshgrid(*([axis] * int(dim)), indexing="ij")
+        r = np.sqrt(sum(g * g for g in grids))
+        return float(np.sum(self.W(r, h, dim))) * dx ** dim
+
 
 @njit(cache=True)
 def _w_array(kid, r, h, dim):

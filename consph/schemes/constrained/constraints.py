@@ -14,7 +14,7 @@ move and carry no constraint, so J has n_fluid rows and n_fluid * dim columns
 with grad_i W_ij = F_ij r_ij, F_ij = (dW/dr) / r_ij, r_ij = r_i - r_j.
 
 Choice of rho0: the constraint's rest density is the *summation* density of an
-interior particle of the initial lattice (:func:`reference_density`), not the
+interior particle of the initial lattice whose support is full (:func:`reference_density`), not the
 nominal rho0 of the scene: a lattice with spacing dx sums to a slightly different
 value, and a mismatch would push every particle at step 1.  For scenes without
 walls and with every axis periodic, every particle is interior and the mean
@@ -86,14 +86,17 @@ _NO_COUNTS = np.empty(0, dtype=np.int64)
 _ALL = 2 ** 62          # ``held`` of none: every pair kept
 
 
-def reference_density(scene, nl, m):
+def reference_density(scene, nl, m, full_rel=1e-3):
     """The constraint's rest density (kg/m^3): see the module docstring.
 
     Fully periodic scenes without walls: the mean initial summation density of the
-    fluid.  Otherwise the summation density of the fluid particle whose kernel
-    support is full (no missing neighbours) and lies farthest from the fluid's
-    bounding-box boundary, i.e. an interior particle of the initial lattice (of several, the
-    lexicographically smallest position: the same particle in any row order).
+    fluid.  Otherwise the summation density of the fluid particle that lies farthest from
+    the fluid's bounding-box boundary (of several, the lexicographically smallest position:
+    the same particle in any row order), if its kernel support is full: its kernel sum
+    sum_j (m_j / rho0) W_ij (rho0 the scene's) within ``full_rel`` of the lattice's,
+    :meth:`consph.sph.kernels.Kernel.lattice_sum`.  Else (that particle sits beside the gap
+    between two bodies of water, or on a perturbed lattice) the lattice's own summation
+    density rho0 x lattice_sum, the density of a full support at the scene's dx and h.
     """
     nf = scene.particles.n_fluid
     rho = density(nf, scene.kernel, scene.h, nl, m, scene.dim)
@@ -109,7 +112,9 @@ def reference_density(scene, nl, m):
         return float(np.mean(rho))
     best = np.nonzero(depth == depth.max())[0]
     # ties: the lexicographically smallest position (the first in lattice order), whatever the row order
-    return float(rho[best[np.lexsort(x[best].T[::-1])[0]]])
+    rho_best = float(rho[best[np.lexsort(x[best].T[::-1])[0]]])
+    full = scene.rho0 * scene.kernel.lattice_sum(scene.dx, scene.h, scene.dim)
+    return rho_best if abs(rho_best - full) <= full_rel * full else full
 
 
 @njit(cache=True, parallel=True)
