@@ -34,15 +34,24 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 
-# (case, scheme, extra CLI arguments); the run's name is CASE/SCHEME
+# (case, scheme, extra CLI arguments[, label]); the run's name is CASE/LABEL, the label defaulting to the scheme
 RUNS = [
     ("dam-break", "wcsph", ["--resolution", "40"]),
     ("dam-break", "constrained", ["--resolution", "40"]),
+    ("dam-break", "constrained", ["--resolution", "20", "--set", "formulation=spook"], "spook"),
     ("poiseuille", "wcsph", ["--resolution", "20", "--t-end", "0.1"]),
     ("poiseuille", "constrained", ["--resolution", "20", "--t-end", "0.1"]),
     ("taylor-green", "wcsph", ["--resolution", "30", "--t-end", "0.5"]),
     ("taylor-green", "constrained", ["--resolution", "30", "--t-end", "0.5"]),
+    ("wavemaker", "wcsph", ["--resolution", "8", "--t-end", "1"]),
+    ("wavemaker", "constrained", ["--resolution", "8", "--t-end", "1"]),
+    ("hydrostatic", "wcsph", ["--resolution", "8", "--t-end", "1"]),
+    ("hydrostatic", "constrained", ["--resolution", "8", "--t-end", "1"]),
+    ("dam-break-3d", "wcsph", ["--resolution", "8", "--t-end", "0.3"]),
+    ("dam-break-3d", "constrained", ["--resolution", "8", "--t-end", "0.3"]),
 ]
+RUNS = [r if len(r) == 4 else (*r, r[1]) for r in RUNS]
+
 
 # Shared start of the child programs.  The venv's editable install of the working tree puts a finder
 # on sys.meta_path that maps *any* consph.X missing from the PYTHONPATH tree to the working tree (for
@@ -246,9 +255,9 @@ def select_runs(spec):
     wanted = [w for item in spec for w in item.split(",") if w.strip()]
     chosen = []
     for w in wanted:
-        hits = [r for r in RUNS if w in (r[0], f"{r[0]}/{r[1]}")]
+        hits = [r for r in RUNS if w in (r[0], f"{r[0]}/{r[3]}")]
         if not hits:
-            names = ", ".join(f"{c}/{s}" for c, s, _ in RUNS)
+            names = ", ".join(f"{c}/{lbl}" for c, _, _, lbl in RUNS)
             raise SystemExit(f"bitcompare: unknown run {w!r}; runs are: {names} (or a case name for both schemes)")
         chosen += [r for r in hits if r not in chosen]
     return [r for r in RUNS if r in chosen]      # keep the fixed order
@@ -284,8 +293,8 @@ def main(argv=None):
                     help="compare against a second worktree of REF instead of the working tree")
     ap.add_argument("--head-tree", default=None, metavar="PATH", help=argparse.SUPPRESS)  # testing: any tree
     ap.add_argument("--runs", nargs="+", default=None, metavar="RUN",
-                    help="subset: CASE/SCHEME or CASE (both schemes); space- or comma-separated. "
-                         "Runs: " + ", ".join(f"{c}/{s}" for c, s, _ in RUNS))
+                    help="subset: CASE/LABEL (LABEL: the scheme, or spook) or CASE (every run of it); space- or comma-separated. "
+                         "Runs: " + ", ".join(f"{c}/{lbl}" for c, _, _, lbl in RUNS))
     ap.add_argument("--keep", default=None, metavar="DIR",
                     help="write run outputs under DIR/{base,head}/CASE-SCHEME and keep them (DIR must be empty)")
     ap.add_argument("--threads", type=int, default=1, metavar="N", help="NUMBA_NUM_THREADS for both sides (default 1)")
@@ -295,8 +304,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     if args.list:
-        for c, s, extra in RUNS:
-            print(f"{c}/{s:12s} {' '.join(extra)}")
+        for c, s, extra, lbl in RUNS:
+            print(f"{c}/{lbl:12s} --scheme {s} {' '.join(extra)}")
         return 0
     runs = select_runs(args.runs)
     if args.threads < 1:
@@ -342,11 +351,11 @@ def main(argv=None):
             preflight(side, args.threads)
 
         results = []
-        for case, scheme, extra in runs:
-            name = f"{case}/{scheme}"
+        for case, scheme, extra, lbl in runs:
+            name = f"{case}/{lbl}"
             res = {"name": name}
             for side in (base, head):
-                out = outroot / side.label / f"{case}-{scheme}"
+                out = outroot / side.label / f"{case}-{lbl}"
                 r = run_one(side, case, scheme, extra, out, args.threads)
                 r["npz"] = out / "final.npz"
                 res[side.label] = r
@@ -392,7 +401,7 @@ def main(argv=None):
                    "head": {"ref": args.head if args.head is not None else (args.head_tree or "working tree"), "commit": head.commit,
                             "uncommitted_changes": head_dirty},
                    "runs": {}}
-            for (case, scheme, extra), r in zip(runs, results):
+            for (case, scheme, extra, _), r in zip(runs, results):
                 entry = {"args": ["run", case, "--scheme", scheme, *extra], "identical": r["identical"]}
                 for lbl in ("base", "head"):
                     entry[lbl] = digests(r[lbl]["npz"]) if r[lbl]["ok"] else {"failed": r[lbl]["error"]}
