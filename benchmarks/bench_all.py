@@ -14,7 +14,7 @@ wrapping, on the instance or the module, the calls below:
 - RATES: ``sim.rates`` (EOS, pair terms; WCSPH also the density rate)
 - assembly (constrained): ``density`` and ``j_u`` (constraint values sigma and J v) and
   ``sim.solver.operator`` (the matrix-free operator J M^-1 J^T, built per projection)
-- solve (constrained): the rest of ``sim.solver.solve`` (Gauss-Newton, CG / MPRGP iterations,
+- solve (constrained): the rest of ``sim.solve`` (Gauss-Newton, CG / MPRGP iterations,
   displacement and velocity kicks)
 - other: predictor, corrector and state checks (step total minus the stages)
 
@@ -92,8 +92,9 @@ def make(scheme, scene_name, n_target):
         from consph.schemes.wcsph import WCSPH, WCSPHParams
         sim = WCSPH(s, WCSPHParams(c0=10.0 * s.u_ref))        # the cases' default c0_factor
     else:
-        from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
-        sim = Constrained(s, ConstrainedParams(tol=1e-4))
+        from consph.schemes.constrained.base import Constrained
+        from consph.schemes.constrained.params import ConstrainedParams
+        sim = Constrained.build(s, ConstrainedParams(tol=1e-4))
     if init is not None:
         init(sim)
         sim.rates(*((sim.f, sim.drho) if scheme == "wcsph" else (sim.f,)))   # f^n of the new velocity
@@ -102,7 +103,8 @@ def make(scheme, scene_name, n_target):
 
 def bench(scheme, scene_name, n_target, steps, warmup):
     """Per-step seconds of the whole step and of each stage, for one scheme, scene and size."""
-    import consph.schemes.constrained.solver as cmod
+    import consph.schemes.constrained.constraint_solver as cmod
+    import consph.schemes.constrained.projection as pmod
     sim = make(scheme, scene_name, n_target)
     dt = sim.stable_dt()
     for _ in range(warmup):
@@ -111,10 +113,10 @@ def bench(scheme, scene_name, n_target, steps, warmup):
     sw.wrap(sim.neighbours, "update", "neighbours")
     sw.wrap(sim, "rates", "RATES")
     if scheme == "constrained":
-        for name in ("density", "j_u"):
-            sw.wrap(cmod, name, "assembly")
+        sw.wrap(cmod, "density", "assembly")
+        sw.wrap(pmod, "j_u", "assembly")
         sw.wrap(sim.solver, "operator", "assembly")
-        sw.wrap(sim.solver, "solve", "solve")
+        sw.wrap(sim, "solve", "solve")
     per_step = []
     for _ in range(steps):
         sw.total = {}

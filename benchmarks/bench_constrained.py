@@ -29,8 +29,8 @@ and the WCSPH step of the same scene (c0 = 10 U, the cases' default): the mean o
 "constrained / WCSPH" compares two figures taken side by side.  Finally the growth
 exponents of solve time and iterations with N (least squares on log-log).
 ``--precond`` and ``--proximal`` take comma lists (every pair is run): ``jacobi`` against
-``auto`` (the default, consph.schemes.constrained.schwarz), ``amg`` (optional extra; consph.schemes.constrained.precond);
-``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.schemes.constrained.solver).  ``--tol`` and
+``auto`` (the default, consph.schemes.constrained.preconditioners) and ``schwarz``;
+``--proximal 0,1e-4,1e-3`` the velocity solve's proximal term (consph.schemes.constrained.projection).  ``--tol`` and
 ``--proximal`` default to ConstrainedParams' defaults (1e-3, 3e-4).
 
 Usage::
@@ -48,7 +48,8 @@ import numba
 import numpy as np
 
 from consph.sph import scene as sc
-from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.params import ConstrainedParams
 from consph.schemes.constrained.constraints import jacobian
 from consph.sph.particles import lattice
 from consph.schemes.wcsph import WCSPH, WCSPHParams
@@ -87,7 +88,7 @@ SCENES = {"box": (box_scene, init_box_velocity), "column": (column_scene, None)}
 def constrained_run(scene_name, N, a, precond, proximal):
     make, init = SCENES[scene_name]
     s = make(N)
-    sim = Constrained(s, ConstrainedParams(tol=a.tol, precond=precond, proximal=proximal, formulation=a.formulation))
+    sim = Constrained.build(s, ConstrainedParams(tol=a.tol, precond=precond, proximal=proximal, formulation=a.formulation))
     if init:
         init(sim)
         sim.rates(sim.f)

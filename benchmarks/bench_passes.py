@@ -71,23 +71,24 @@ def passes(sw, sim, scheme):
                             ("fluid_rates", "RATES"), ("check_state", "run checks")):
             sw.wrap(mod, name, label)
     else:
-        import consph.schemes.constrained.integrator as C
-        import consph.schemes.constrained.solver as S
-        for name, label in (("predict", "predictor"), ("correct", "corrector"), ("extrapolate_walls", "walls (Adami)"),
-                            ("fluid_rates", "RATES"), ("check_state", "run checks")):
+        import consph.schemes.constrained.base as C
+        import consph.schemes.constrained.constraint_solver as S
+        import consph.schemes.constrained.projection as P
+        for name, label in (("extrapolate_walls", "walls (Adami)"), ("fluid_rates", "RATES"), ("check_state", "run checks")):
             sw.wrap(C, name, label)
-        for name, label in (("density", "summation density"), ("j_pairs", "J v"), ("j_u", "J v"),
-                            ("minv_jt_pairs", "M^-1 J^T (corrections)")):
+        for name, label in (("predict", "predictor"), ("correct", "corrector"), ("j_pairs", "J v"), ("j_u", "J v")):
+            sw.wrap(P, name, label)
+        for name, label in (("density", "summation density"), ("minv_jt_pairs", "M^-1 J^T (corrections)")):
             sw.wrap(S, name, label)
         sw.wrap(S, "Operator", "operator (pair gradients, diagonal)")
-        sw.wrap(sim.solver, "_qp", "QP solves (MPRGP)")
-        sw.wrap(sim.solver, "_cg", "CG solves")
+        sw.wrap(sim.solver, "qp", "QP solves (MPRGP)")
+        sw.wrap(sim.solver, "cg", "CG solves")
         if sim.params.formulation == "spook":
             import consph.schemes.constrained.spook as SP
             for name, label in (("mls_linear", "MLS fit of sigma"), ("wall_pressure", "wall multipliers (Adami)"),
-                                ("advance", "positions"), ("check_state", "run checks")):
+                                ("advance", "positions"), ("j_u", "J v")):
                 sw.wrap(SP, name, label)
-            sw.wrap(sim.solver, "guard", "guard (position projection)")
+            sw.wrap(sim.solver, "project_positions", "guard (position projection)")
 
 
 def bandwidth():

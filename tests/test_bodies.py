@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from consph.errors import ParameterError
-from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.params import ConstrainedParams
 from consph.schemes.wcsph import WCSPH, WCSPHParams
 from consph.sph import scene as sc
 from consph.sph.motion import MOTIONS, Oscillation, Translation
@@ -91,7 +92,7 @@ def test_piston_pushes_water_and_keeps_its_volume(scheme):
         sim = WCSPH(s, WCSPHParams(c0=10.0 * s.u_ref))
         deficit = 0.0
     else:
-        sim = Constrained(s, ConstrainedParams())
+        sim = Constrained.build(s, ConstrainedParams())
         deficit = float(np.mean(sim.rho[:sim.nf]) / sim.rho0 - 1.0)           # the summation density at t = 0
         assert -0.05 < deficit < -0.01
     rows = s.bodies[0].rows

@@ -1,8 +1,6 @@
 """`consph params CASE` and `consph run --help` read docs/conventions.md: every --set name of every case
 is listed with its case default and a documented range and meaning; every run option's help is its
 documented meaning."""
-import dataclasses
-
 import pytest
 
 from consph.cases import CASES
@@ -19,8 +17,7 @@ def test_params_lists_every_set_name_with_its_default_and_documented_range(case,
     p = CASES[case].Params()
     for ln in lines:
         name, default = ln.split()[:2]
-        field = p.solver if name in {f.name for f in dataclasses.fields(p.solver)} else p
-        assert default == str(getattr(field, name)).split()[0], (case, name)
+        assert default == str(getattr(p, name)).split()[0], (case, name)
         rest = ln.split(None, 4)
         assert len(rest) == 5 and rest[3] != "-" and rest[4].strip(), (case, ln)     # a range and a meaning
 

@@ -7,13 +7,17 @@ from scipy.optimize import nnls
 
 from scenes import periodic_box, still_column
 from consph.sph import scene as sc
-from consph.schemes.constrained.integrator import Constrained, ConstrainedParams, SolverParams
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.params import ConstrainedParams
 from consph.schemes.constrained.constraints import density, j_u, jacobian, jt_lam
 from consph.errors import ParameterError, RunFailed
 from consph.sph.neighbours import build
 from consph.sph.particles import WALL, lattice
 from consph.analysis.pressure_filter import filtered_pressure, pressure_samples
-from consph.schemes.constrained.solvers import Operator, kkt_residual, mprgp, osqp_solve
+from consph.schemes.constrained.krylov import mprgp
+from consph.schemes.constrained.operator import Operator
+from consph.schemes.constrained.projection import Projection
+from consph.schemes.constrained.qp import kkt_residual, osqp_solve
 
 
 def _perturbed_box(rng, n=16, amp=0.05, terms=(), u_ref=1.0):
@@ -173,7 +177,7 @@ def test_solve_reaches_tolerance_and_is_thread_independent(rng):
     out = []
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        sim = Constrained(s, ConstrainedParams(tol=1e-6))
+        sim = Constrained.build(s, ConstrainedParams(tol=1e-6))
         sim.step(sim.stable_dt())
         out.append(sim)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
@@ -187,7 +191,7 @@ def test_solve_reaches_tolerance_and_is_thread_independent(rng):
 
 def _compressive(velocity, eps=1e-3):
     s = periodic_box(n=16)
-    sim = Constrained(s, ConstrainedParams(tol=1e-8, velocity=velocity))
+    sim = Constrained.build(s, ConstrainedParams(tol=1e-8, velocity=velocity))
     k = 2 * np.pi
     x = sim.x[:, 0], sim.x[:, 1]
     # v = eps grad(phi), phi = cos(kx) cos(ky): div v = -2 eps k^2 phi, compressive where phi > 0
@@ -214,7 +218,7 @@ def test_velocity_correction_removes_divergence():
 
 def test_constraint_impulses_conserve_momentum(rng):
     s = _perturbed_box(rng, n=12)
-    sim = Constrained(s, ConstrainedParams(tol=1e-6))
+    sim = Constrained.build(s, ConstrainedParams(tol=1e-6))
     sim.v[:] = 0.1 * rng.standard_normal(sim.v.shape)
     p0 = (sim.m[:, None] * sim.v).sum(axis=0)
     scale = np.sum(sim.m[:, None] * np.abs(sim.v))
@@ -240,20 +244,20 @@ def _qp_problem(rng):
 def test_unilateral_solvers_agree_and_satisfy_kkt(rng):
     op, A, svec = _qp_problem(rng)
     assert (svec > 0).any() and (svec < 0).any()
-    x_fast = np.zeros(op.nf)
+    x_fast = np.zeros(op.n_rows)
     _, res = mprgp(op, svec, x_fast, 1e-12, 20000)
     x_osqp, info = osqp_solve(A, svec)
     assert info.status in ("solved", "solved inaccurate") or "solved" in str(info.status)
     # dense oracle: min ||R x - R^-T s||, A = R^T R
     Ad = A.toarray()
     R = sla.cholesky(Ad)
-    x_nnls, _ = nnls(R, sla.solve_triangular(R, svec, trans="T"), maxiter=50 * op.nf)
+    x_nnls, _ = nnls(R, sla.solve_triangular(R, svec, trans="T"), maxiter=50 * op.n_rows)
     scale = np.abs(x_nnls).max()
     for x in (x_fast, x_osqp):
         k = kkt_residual(Ad @ x, svec, x)
         assert k["primal"] == 0.0 and k["dual"] < 1e-9 and k["complementarity"] < 1e-9
         assert np.max(np.abs(x - x_nnls)) < 1e-6 * scale
-    assert 0 < np.count_nonzero(x_nnls) < op.nf          # some constraints active, some not
+    assert 0 < np.count_nonzero(x_nnls) < op.n_rows          # some constraints active, some not
 
 
 @pytest.mark.parametrize("kw, name", [(dict(tol=0.0), "tol"), (dict(tol=0.5), "tol"), (dict(max_iter=0), "max_iter"),
@@ -270,20 +274,20 @@ def test_bad_parameters_name_themselves(kw, name):
 
 def test_unilateral_needs_free_surface():
     with pytest.raises(ParameterError) as e:
-        Constrained(periodic_box(n=8), ConstrainedParams(unilateral=True))
+        Constrained.build(periodic_box(n=8), ConstrainedParams(unilateral=True))
     assert e.value.name == "unilateral"
 
 
 def test_free_surface_refuses_equality_constraints():
     """The reverse of the test above: a free-surface scene asking for equality rows."""
     with pytest.raises(ParameterError) as e:
-        Constrained(_column(n=8), ConstrainedParams(unilateral=False))
+        Constrained.build(_column(n=8), ConstrainedParams(unilateral=False))
     assert e.value.name == "unilateral" and "FreeSurface" in str(e.value)
 
 
 def test_non_converging_solve_raises(rng):
     s = _perturbed_box(rng, n=12, amp=0.1)
-    sim = Constrained(s, ConstrainedParams(tol=1e-12, max_iter=1))
+    sim = Constrained.build(s, ConstrainedParams(tol=1e-12, max_iter=1))
     with pytest.raises(RunFailed) as e:
         sim.step(sim.stable_dt())
     d = e.value.diagnostic
@@ -291,31 +295,17 @@ def test_non_converging_solve_raises(rng):
 
 
 def test_periodic_channel_builds_no_qp(monkeypatch):
-    import consph.schemes.constrained.integrator as C
-    import consph.schemes.constrained.solver as P
+    import consph.schemes.constrained.qp as P
     calls = []
     monkeypatch.setattr(P, "osqp_solve", lambda *a, **k: calls.append(1))
     monkeypatch.setattr(P, "mprgp", lambda *a, **k: calls.append(1))
     from consph.cases import CASES
     case = CASES["poiseuille"]
     p = case.Params()
-    sim = C.Constrained.from_case(case.scene(p, 10), p)
+    sim = Constrained.from_case(case.scene(p, 10), p)
     for _ in range(3):
         sim.step(sim.stable_dt())
     assert not sim.unilateral and not calls and sim.last["residual_after"] <= p.tol
-
-
-def test_amg_preconditioned_solves_reach_tolerance(rng):
-    """The optional multigrid path (consph.schemes.constrained.precond) meets the same stopping tests: equality
-    (periodic box) and unilateral (walls and free surface, active-set rounds then MPRGP)."""
-    pytest.importorskip("pyamg")
-    for s in (_perturbed_box(rng, n=12), _column(n=10)):
-        sim = Constrained(s, ConstrainedParams(tol=1e-5, precond="amg", qp_solver="mprgp"))
-        for _ in range(2):
-            sim.step(sim.stable_dt())
-            assert sim.last["residual_after"] <= 1e-5
-        if sim.unilateral:
-            assert np.all(sim.lam[:sim.nc] >= 0.0)
 
 
 def _column(n=20, H=1.0):
@@ -329,7 +319,7 @@ def test_pressure_filter_reproduces_linear_fields_and_removes_the_checkerboard()
     vector, is passed in the interior with a gain below 1e-3 (3e-4 computed by hand for the
     cubic spline, h = 1.3 dx)."""
     s = _column(n=12)
-    sim = Constrained(s, ConstrainedParams())
+    sim = Constrained.build(s, ConstrainedParams())
     nf, x = sim.nf, sim.x
     p = 3.0 + 2.0 * x[:, 0] - 5.0 * x[:, 1]          # walls too: the active wall rows are samples
     assert np.max(np.abs(filtered_pressure(sim, p) - p[:nf])) < 1e-9 * np.abs(p).max()
@@ -361,7 +351,7 @@ def test_still_column_with_wall_constraints_stays_near_rest():
     n, H = 20, 1.0
     s = _column(n, H)
     dx, nf = s.dx, s.particles.n_fluid
-    sim = Constrained(s, ConstrainedParams(tol=1e-4))
+    sim = Constrained.build(s, ConstrainedParams(tol=1e-4))
     assert sim.nc == s.particles.n                     # fluid and wall rows
     for _ in range(60):
         sim.step(sim.stable_dt())
@@ -382,12 +372,13 @@ def test_unilateral_velocity_projection_meets_its_drift_constraint():
     """After every step of a still column, (dt/2) (J v'')_j <= -c_j / 2 on every unilateral row
     to the velocity solve's tolerance (vel_fraction tol), with c_j = min(sigma_j, 0)
     + drift_gain max(sigma_j - drift_band tol, 0): a surface deficit closes no faster than in one
-    step, and a compression beyond tol / 2 is driven back (consph.schemes.constrained.solver).  Measured: max
+    step, and a compression beyond tol / 2 is driven back (consph.schemes.constrained.projection).  Measured: max
     violation 3.4e-5 - 9.9e-5 against 1e-4, with 3 - 51 rows in the drift band per step."""
-    sp = SolverParams()
     s = _column(n=40)
     tol = 1e-3
-    sim = Constrained(s, ConstrainedParams(tol=tol, proximal=0.0, compliance=1e-9, qp_solver="mprgp"))
+    sp = ConstrainedParams(tol=tol, proximal=0.0, compliance=1e-9, qp_solver="mprgp")
+    sim = Constrained.build(s, sp)
+    band = Projection.drift_band
     in_band = 0
     for _ in range(30):
         dt = sim.stable_dt()
@@ -397,9 +388,9 @@ def test_unilateral_velocity_projection_meets_its_drift_constraint():
         jv = np.empty(sim.nc)
         j_u(sim.nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), sim.m,
             sim.rho0, sim.v, jv)
-        c = np.minimum(sigma, 0.0) + sp.drift_gain * np.maximum(sigma - sp.drift_band * tol, 0.0)
+        c = np.minimum(sigma, 0.0) + sp.drift_gain * np.maximum(sigma - band * tol, 0.0)
         assert np.max(0.5 * dt * jv + 0.5 * c) <= 1.05 * sp.vel_fraction * tol
-        in_band += np.count_nonzero(sigma > sp.drift_band * tol)
+        in_band += np.count_nonzero(sigma > band * tol)
     assert in_band > 0                                       # the drift term was exercised
 
 
@@ -415,7 +406,7 @@ def test_declared_artificial_viscosity_is_applied_and_dissipates(rng):
     f = {}
     for name, s in (("av", s_av), ("none", s_0)):
         s.particles.v[:] = v
-        sim = Constrained(s, ConstrainedParams(av_speed=c))
+        sim = Constrained.build(s, ConstrainedParams(av_speed=c))
         assert (sim.terms.artvisc is not None) == (name == "av")
         sim.lam[:] = 0.0                              # the constraint force is not what is compared
         sim.rates(sim.f)

@@ -32,8 +32,9 @@ from consph.errors import ParameterError, RunFailed
 from consph.run import cli
 from consph.schemes import SCHEMES
 from consph.schemes.base import ORDERINGS
-from consph.schemes.constrained.params import (FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, SPOOK_TARGETS, SPOOK_WALLS,
-                                              VELOCITY_MODES, SolverParams)
+from consph.schemes.constrained import FORMULATIONS
+from consph.schemes.constrained.params import (PRECONDITIONERS, QP_SOLVERS, RETIRED, SPOOK_WALLS, VELOCITY_MODES,
+                                              ConstrainedOptions)
 from consph.sph.kernels import KERNELS
 from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, RatesContext,
                               pack_rates)
@@ -45,7 +46,7 @@ REGISTRIES = {"kernel": KERNELS, "viscosity": VISCOSITY_FORMS, "diffusion": DIFF
               "velocity": VELOCITY_MODES, "qp_solver": QP_SOLVERS, "precond": PRECONDITIONERS,
               "shifting_scale": SHIFTING_SCALES, "shifting_density": SHIFTING_DENSITIES, "CASE": CASES,
               "--scheme": SCHEMES, "formulation": FORMULATIONS,
-              "order": ORDERINGS, "spook_sigma": SPOOK_TARGETS, "spook_walls": SPOOK_WALLS}
+              "order": ORDERINGS, "spook_walls": SPOOK_WALLS}
 # a parameter whose range its class does not check itself says so in its meaning
 DEFERRED_SCHEME = "checked when the constrained scheme is built"
 DEFERRED_SCENE = "checked when the scene is built"
@@ -251,8 +252,8 @@ def _error(make):
 def _constrained_params(p):
     """The ConstrainedParams a constrained run builds from case parameters ``p`` (Constrained.from_case,
     with the scheme's constructor left out)."""
-    from consph.schemes.constrained.integrator import Constrained
-    return Constrained.from_case.__func__(lambda scene, prm: prm, types.SimpleNamespace(u_ref=1.0), p)
+    from consph.schemes.constrained.base import Constrained
+    return Constrained.params_from_case(p, 1.0)
 
 
 def check_ranges(row, direct, via_set, deferred=None):
@@ -325,10 +326,13 @@ def _check_table(heading, rows, cls, expected_names):
         assert r["units"].strip() and r["meaning"].strip(), f"{r.where()}: units and meaning must not be empty"
 
 
+CONSTRAINED = [f.name for f in fields(ConstrainedOptions)]
+
+
 def test_common_parameters():
     heading = "Common parameters"
     rows = rows_of(heading)
-    _check_table(heading, rows, CaseParams, [f.name for f in fields(CaseParams) if f.name != "solver"])
+    _check_table(heading, rows, CaseParams, [f.name for f in fields(CaseParams) if f.name not in CONSTRAINED])
     for r in rows:
         name = unquote(r["name"])
 
@@ -338,20 +342,41 @@ def test_common_parameters():
         check_ranges(r, direct, lambda v, name=name: CaseParams.from_overrides({name: v}), deferred_check(r))
 
 
-def test_solver_parameters():
-    heading = "Constraint-solver tuning"
+def test_constrained_parameters():
+    heading = "Constrained-scheme parameters"
     rows = rows_of(heading)
-    _check_table(heading, rows, SolverParams, SolverParams.names())
+    _check_table(heading, rows, ConstrainedOptions, CONSTRAINED)
+    assert len(CONSTRAINED) <= 15, f"{len(CONSTRAINED)} constrained --set names (the goal: at most 15)"
     for r in rows:
         name = unquote(r["name"])
-        assert deferred_check(r) is None, f"{r.where('meaning')}: SolverParams checks its fields itself"
+        assert deferred_check(r) is None, f"{r.where('meaning')}: ConstrainedOptions checks its fields itself"
 
         def direct(v, name=name):
-            return SolverParams() if v is MISSING else SolverParams(**{name: v})
+            return ConstrainedOptions() if v is MISSING else ConstrainedOptions(**{name: v})
 
         check_ranges(r, direct, lambda v, name=name: CaseParams.from_overrides({name: v}))
-        p = CaseParams.from_overrides({name: _default_of(SolverParams, name)})
-        assert isinstance(p.solver, SolverParams), f"{r.where()}: --set {name} does not reach CaseParams.solver"
+        # the one declaration reaches both the case parameters and the scheme's, by name
+        assert _default_of(CaseParams, name) == _default_of(ConstrainedOptions, name)
+        assert getattr(_constrained_params(CaseParams()), name) == _default_of(ConstrainedOptions, name)
+
+
+def test_retired_settings_are_refused_naming_their_record():
+    """Each retired --set name or option value: the table lists it, --set refuses it in one line naming its
+    docs/decisions.md record, and that record is a heading of docs/decisions.md."""
+    heading = "Retired settings"
+    rows = rows_of(heading)
+    assert sorted(unquote(r["name"]) for r in rows) == sorted(RETIRED), f"table '{heading}' differs from RETIRED"
+    decisions = (DOC.parent / "decisions.md").read_text()
+    titles = {ln.lstrip("#").strip() for ln in decisions.splitlines() if ln.startswith("#")}
+    for r in rows:
+        key = unquote(r["name"])
+        fixed, record = RETIRED[key]
+        assert r["fixed at"] == fixed and r["record"] == record, r.where()
+        assert record in titles, f"{r.where('record')}: no heading {record!r} in docs/decisions.md"
+        name, _, value = key.partition("=")
+        err = _error(lambda: CaseParams.from_overrides({name: value or "1"}))
+        assert err is not None and record in str(err) and "\n" not in str(err), (key, err)
+        assert name not in CaseParams.set_names() or value, key
 
 
 def _own_names(cls):
@@ -359,8 +384,6 @@ def _own_names(cls):
     common = {f.name: f for f in fields(CaseParams)}
     out = []
     for f in fields(cls):
-        if f.name == "solver":
-            continue
         if f.name not in common or not same_value(_default_of(cls, f.name), _default_of(CaseParams, f.name)):
             out.append(f.name)
     return out
@@ -387,7 +410,7 @@ def test_case_parameters():
 
 def test_every_set_name_is_documented():
     common = {unquote(r["name"]) for r in rows_of("Common parameters")}
-    solver = {unquote(r["name"]) for r in rows_of("Constraint-solver tuning")}
+    solver = {unquote(r["name"]) for r in rows_of("Constrained-scheme parameters")}
     by_case = headings("Case parameters")
     for name, case in CASES.items():
         own = {unquote(r["name"]) for r in rows_of(by_case[name], allow_missing=True)}
@@ -594,7 +617,8 @@ def tiny(tmp_path_factory):
     """A constrained Poiseuille run of one step with a checkpoint, its restart from that (final)
     checkpoint, and a run whose first step fails."""
     from consph.run.simulate import restart_case, run_case
-    from consph.schemes.constrained.integrator import Constrained
+    from consph.schemes.constrained.base import Constrained
+    from consph.schemes.constrained.projection import Projection
     root = tmp_path_factory.mktemp("conventions")
     ok, restarted, failed = (str(root / d) for d in ("ok", "restarted", "failed"))
     seen = {}
@@ -612,7 +636,7 @@ def tiny(tmp_path_factory):
         mp.setattr(Constrained, "resolved", spy)
         run_case("poiseuille", scheme="constrained", resolution=8, t_end=2e-4, out=ok, checkpoint_every=1)
         restart_case(ok, out=restarted)
-        mp.setattr(Constrained, "step", fail)
+        mp.setattr(Projection, "step", fail)
         with pytest.raises(RunFailed):
             run_case("poiseuille", scheme="constrained", resolution=8, t_end=2e-4, out=failed)
     finally:
@@ -667,7 +691,8 @@ def test_metrics_params(tiny):
     by_scheme = {}
     for r in rows:
         by_scheme.setdefault(unquote(r["scheme"]), set()).add(unquote(r["key"]))
-    assert set(by_scheme) <= {"both", "wcsph", "constrained"}, f"table 'metrics.json: params': schemes {set(by_scheme)}"
+    assert set(by_scheme) <= {"both", "wcsph", "constrained", "spook"}, \
+        f"table 'metrics.json: params': schemes {set(by_scheme)}"
     both = by_scheme.get("both", set())
     assert RUN_PARAM_KEYS <= both, f"table 'metrics.json: params' lacks the run's keys {sorted(RUN_PARAM_KEYS - both)}"
     case_fields = {f.name for f in fields(ChannelParams)}
@@ -678,6 +703,12 @@ def test_metrics_params(tiny):
     constrained = (both | by_scheme.get("constrained", set())) - RUN_PARAM_KEYS
     assert constrained == set(tiny.resolved), (f"table 'metrics.json: params': Constrained.resolved() gives "
                                                f"{sorted(tiny.resolved)}, documented {sorted(constrained)}")
+    from consph.schemes.constrained.params import ConstrainedParams
+    from consph.schemes.constrained.spook import Spook
+    c = CASES["poiseuille"]
+    spook = set(Spook(c.scene(c.Params(), SMALL_N), ConstrainedParams(formulation="spook")).resolved())
+    assert constrained | by_scheme.get("spook", set()) == spook, \
+        f"table 'metrics.json: params': Spook.resolved() gives {sorted(spook)}, documented {sorted(constrained)} + spook"
     c = CASES["poiseuille"]
     stand_in = types.SimpleNamespace(params=WCSPHParams(c0=1.0), scene=c.scene(c.Params(), SMALL_N))
     wcsph = set(WCSPH.resolved(stand_in))
@@ -700,7 +731,7 @@ def test_final_state_arrays(tiny):
 
 
 def test_steps_csv(tiny):
-    from consph.schemes.constrained.integrator import Constrained
+    from consph.schemes.constrained.base import Constrained
     doc = _keys("steps.csv", "column")
     assert doc == list(Constrained.RECORD_COLUMNS), (f"docs/conventions.md table 'steps.csv': documented {doc}, "
                                                      f"Constrained.RECORD_COLUMNS is {list(Constrained.RECORD_COLUMNS)}")

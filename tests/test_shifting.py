@@ -4,7 +4,8 @@ import pytest
 
 from scenes import periodic_box
 from consph.sph import scene as sc
-from consph.schemes.constrained.integrator import Constrained, ConstrainedParams
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.params import ConstrainedParams
 from consph.schemes.constrained.constraints import density, j_u
 from consph.errors import ParameterError
 from consph.sph.neighbours import build
@@ -80,7 +81,7 @@ def test_constrained_shifting_stage_keeps_the_constraints(rng):
     sh = periodic_box(n=12, terms=terms + [sc.Shifting(2.0, "global")], u_ref=0.5)   # D = 0.4 h^2
     out = {}
     for name, scene in (("plain", s), ("shift", sh)):
-        sim = Constrained(scene, ConstrainedParams(tol=1e-6, dt=0.2 * s.h / 0.5))
+        sim = Constrained.build(scene, ConstrainedParams(tol=1e-6, dt=0.2 * s.h / 0.5))
         sim.x[:] = x
         sim.rates(sim.f)
         for _ in range(5):
@@ -109,7 +110,7 @@ def _nn(s, x):
 
 def test_mean_mode_of_periodic_constraints_is_the_shifting_direction(rng):
     """Fully periodic: (J^T 1)_i = sum_j grad_i sigma_j = 2 grad C_i (V_b = m_b / rho0), zero on the
-    lattice (so the mean of sigma is out of reach and consph.schemes.constrained.solvers removes it) and not zero on
+    lattice (so the mean of sigma is out of reach and consph.schemes.constrained.operator removes it) and not zero on
     disordered particles.  A global shift moves along -J^T 1 and lowers sum_j sigma_j to first order,
     by D/2 |J^T 1|^2: shifting is what controls the mean density (module docstring of consph.schemes.constrained.integrator)."""
     from consph.schemes.constrained.constraints import jt_lam

@@ -10,17 +10,23 @@ import numpy as np
 import pytest
 
 from consph.schemes.constrained.constraints import density, jacobian
-from consph.schemes.constrained.integrator import Constrained
-from consph.schemes.constrained.params import ConstrainedParams, SolverParams
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.params import ConstrainedParams
 from consph.schemes.constrained.spook import Spook
 from consph.sph import scene as sc
 
 from scenes import periodic_box, still_column
 
 
-def _spook(s, dt, **kw):
-    solver = SolverParams(**{k: kw.pop(k) for k in list(kw) if k.startswith("spook")}, vel_fraction=1e-3)
-    return Spook(s, ConstrainedParams(formulation="spook", dt=dt, tol=1e-4, solver=solver, **kw))
+def _spook(s, dt, raw=False, guard=None, **kw):
+    """The spook formulation at a forced dt; ``raw``: the summation density's sigma as its target (the MLS fit
+    skipped, so that an oracle sees the solve alone); ``guard``: the guard's bound in place of its fixed 0.08."""
+    sim = Spook(s, ConstrainedParams(formulation="spook", dt=dt, tol=1e-4, vel_fraction=1e-3, **kw))
+    if raw:
+        sim._sigma_fit = lambda nl, sigma: None
+    if guard is not None:
+        sim.guard = guard
+    return sim
 
 
 def _stirred_box(n=10, seed=2):
@@ -31,17 +37,19 @@ def _stirred_box(n=10, seed=2):
     return s
 
 
-def test_constrained_with_formulation_spook_is_a_spook():
-    sim = Constrained(periodic_box(8), ConstrainedParams(formulation="spook", dt=1e-3))
-    assert isinstance(sim, Spook)
-    assert type(Constrained(periodic_box(8), ConstrainedParams(formulation="projection", dt=1e-3))) is Constrained
+def test_build_picks_the_formulation_by_name():
+    from consph.schemes.constrained.projection import Projection
+    assert type(Constrained.build(periodic_box(8), ConstrainedParams(formulation="spook", dt=1e-3))) is Spook
+    assert type(Constrained.build(periodic_box(8), ConstrainedParams(dt=1e-3))) is Projection
+    with pytest.raises(TypeError):
+        Constrained(periodic_box(8), ConstrainedParams(dt=1e-3))         # the base has no step of its own
 
 
 def test_spook_solve_satisfies_its_equation_dense_oracle():
     """(A + 2 Y eps) lam^{n+1} = (dt/2) J (v_free - Y v^n) + 2 Y sigma on a perturbed, stirred box (fully
     periodic: the mean mode projected out), lam^{n+1} from the scheme against a dense solve."""
     dt, tau = 2e-3, 2.0
-    sim = _spook(_stirred_box(), dt, spook_tau=tau, spook_sigma="raw")
+    sim = _spook(_stirred_box(), dt, spook_tau=tau, raw=True)
     nf = sim.nf
     x0, v0, lam0 = sim.x.copy(), sim.v.copy(), sim.lam.copy()
     nl = sim.neighbours.update(sim.x)
@@ -54,7 +62,7 @@ def test_spook_solve_satisfies_its_equation_dense_oracle():
     # the free velocity: RATES without the constraint force (lam^0 = 0 here)
     assert not lam0.any()
     f0 = np.zeros((nf, 2))
-    sim2 = _spook(_stirred_box(), dt, spook_tau=tau, spook_sigma="raw")
+    sim2 = _spook(_stirred_box(), dt, spook_tau=tau, raw=True)
     sim2.rates(f0)
     vfree = v0 + dt * f0
     y = 1.0 / (1.0 + 4.0 * tau)
@@ -113,7 +121,7 @@ def test_spook_at_rest_is_the_compliant_eos():
     """A still column at rest: dlam = 0 when lam = sigma / eps, i.e. the pressure lam rho0 / m is
     rho0 c_eq^2 sigma (the linear EOS of the compliance) on active rows; and it stays at rest."""
     dt = 2e-3
-    sim = _spook(still_column(8), dt, spook_sigma="raw", spook_c_factor=20.0)
+    sim = _spook(still_column(8), dt, raw=True, spook_c_factor=20.0)
     for _ in range(200):
         sim.step(dt)
     Ek = 0.5 * float((sim.m[:sim.nf, None] * sim.v[:sim.nf] ** 2).sum())
@@ -132,8 +140,8 @@ def test_spook_at_rest_is_the_compliant_eos():
 
 
 def test_spook_guard_projects_positions():
-    """A compressed start beyond spook_guard: the step first projects the positions (counted in stats)."""
-    sim = _spook(still_column(8), 1e-3, spook_guard=0.01)
+    """A compressed start beyond the guard's bound: the step first projects the positions (counted in stats)."""
+    sim = _spook(still_column(8), 1e-3, guard=0.01)
     sim.x[:sim.nf, 1] *= 0.97                               # 3 % compression of the column
     sim.step(1e-3)
     assert sim.solver.stats["guards"] == 1 and sim.solver.last["gn_iters"] >= 1

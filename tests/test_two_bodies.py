@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from consph.schemes.constrained.constraints import density, reference_density
-from consph.schemes.constrained.integrator import Constrained
+from consph.schemes.constrained.base import Constrained
 from consph.schemes.constrained.params import FORMULATIONS, ConstrainedParams
 from consph.sph import scene as sc
 from consph.sph.kernels import KERNELS
@@ -58,7 +58,7 @@ def test_one_body_rest_density_is_its_deepest_particle_unchanged():
 @pytest.mark.parametrize("formulation", FORMULATIONS.names())
 @pytest.mark.parametrize("layout", ["drop-pool", "side-by-side"])
 def test_two_bodies_step_with_every_formulation(layout, formulation):
-    sim = Constrained(two_bodies(24, layout), ConstrainedParams(formulation=formulation))
+    sim = Constrained.build(two_bodies(24, layout), ConstrainedParams(formulation=formulation))
     nf = sim.nf
     y0 = sim.x[:nf, 1].copy()
     for _ in range(15):

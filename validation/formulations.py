@@ -31,9 +31,7 @@ from consph.run.simulate import run_case
 VARIANTS = {
     "wcsph": ("wcsph", {}),
     "projection": ("constrained", {"formulation": "projection"}),
-    "stabilised": ("constrained", {"formulation": "stabilised"}),
     "spook": ("constrained", {"formulation": "spook"}),
-    "spook-raw": ("constrained", {"formulation": "spook", "spook_sigma": "raw"}),
     "spook-wall-rows": ("constrained", {"formulation": "spook", "spook_walls": "constraints"}),
 }
 

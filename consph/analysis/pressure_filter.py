@@ -1,6 +1,6 @@
 """A pressure field free of the multipliers' lattice null modes: a kernel-weighted linear fit.
 
-The constraint force -(1/m_i) (J^T lam)_i of :mod:`consph.schemes.constrained.integrator` is blind to
+The constraint force -(1/m_i) (J^T lam)_i of :mod:`consph.schemes.constrained.base` is blind to
 the checkerboard lam_k = (-1)^(i_k + j_k) of a lattice (J^T lam = 0 by the symmetry
 of the kernel gradients; every neighbour pair cancels with its mirror image), so the
 multipliers, and the per-particle pressures p = lam rho0 / m, carry such a component

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from consph.errors import ParameterError, check_integer, check_range
-from consph.schemes.base import ORDERINGS
-from consph.schemes.constrained.params import FORMULATIONS, PRECONDITIONERS, QP_SOLVERS, VELOCITY_MODES, SolverParams
+from consph.schemes.constrained.params import ConstrainedOptions, refuse_retired
+from consph.schemes.params import StepParams
 from consph.sph.kernels import get_kernel
 from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
                               Gravity, Shifting, Viscosity, Walls)
@@ -24,26 +24,26 @@ def nu_from_re(p, U, L, re_max):
 
 
 @dataclass(frozen=True)
-class CaseParams:
+class CaseParams(StepParams, ConstrainedOptions):
     """Common parameters (docs/conventions.md, "Common parameters"); cases change the defaults.
 
-    kernel: registry name          h_factor: h / dx            cfl: Courant number
+    They compose the schemes' parameters, each declared once: those of every scheme
+    (consph.schemes.params.StepParams: cfl, dt, rho_err_bound, order) and the constrained scheme's
+    own (consph.schemes.constrained.params.ConstrainedOptions: tol, max_iter, velocity, qp_solver,
+    precond, compliance, proximal, formulation, cg_fraction, vel_fraction, drift_gain, spook_c_factor,
+    spook_tau, spook_walls), which a scheme takes by name (consph.schemes.params.by_name); a WCSPH
+    run refuses a bad constrained value as well.  The case's own:
+
+    kernel: registry name          h_factor: h / dx
     c0_factor: WCSPH c0 / u_ref    nu: kinematic viscosity     viscosity: its form (monaghan, morris)
     alpha: Monaghan artificial viscosity
     delta: delta-SPH coefficient   diffusion: its form (molteni, antuono)
-    tol: constraint tolerance on max |sigma| (constrained scheme; default 1e-3: docs/decisions.md, 'Tolerance default')
     shifting: particle shifting    shifting_density: how a shift moves the density (ale, taylor)
     shifting_A, shifting_scale: the shifting's coefficient A and speed law (consph.sph.terms.Shifting)
     p_background: WCSPH background pressure, in rho0 u_ref^2 (consph.sph.eos)
-    seed: random seed              dt: forced time step (s)
+    seed: random seed
     vtk_every: VTU output every K steps (0: only at output times)
-    rho_err_bound: stop when max |rho/rho0 - 1| exceeds it
     skin: Verlet skin, fraction of the kernel support (None: the scheme's default)
-    order: row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS: scene, cell, morton)
-    max_iter, velocity, qp_solver, precond, compliance, proximal, formulation, stab_eps: constrained scheme
-        (consph.schemes.constrained.params.ConstrainedParams validates them)
-    solver: the constrained scheme's solver tuning (consph.schemes.constrained.params.SolverParams);
-        each of its fields is a ``--set`` name of its own (``--set drift_gain=0.5``)
     """
     kernel: str = "cubic_spline"
     h_factor: float = 1.3
@@ -54,39 +54,26 @@ class CaseParams:
     alpha: float = 0.0
     delta: float = 0.0
     diffusion: str = "molteni"
-    tol: float = 1e-3
     shifting: bool = False
     shifting_density: str = "ale"
     shifting_A: float = 2.0
     shifting_scale: str = "local"
     p_background: float = 0.0
     seed: int = 0
-    dt: float | None = None
     vtk_every: int = 1000
-    rho_err_bound: float = 0.1
     skin: float | None = None
-    order: str = "scene"
-    max_iter: int = 20
-    velocity: str = "rattle"
-    qp_solver: str = "auto"
-    precond: str = "auto"
-    compliance: float = 1e-6
-    proximal: float = 3e-4
-    formulation: str = "projection"
-    stab_eps: float = 0.5
-    solver: SolverParams = field(default_factory=SolverParams)
 
     def __post_init__(self):
+        StepParams.__post_init__(self)
+        ConstrainedOptions.__post_init__(self)
         get_kernel(self.kernel)
         check_range("h_factor", self.h_factor, 0.5, 3.0)
-        check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
         check_range("c0_factor", self.c0_factor, 1.0, 1000.0)
         check_range("nu", self.nu, 0.0)
         VISCOSITY_FORMS.check(self.viscosity)
         check_range("alpha", self.alpha, 0.0, 10.0)
         check_range("delta", self.delta, 0.0, 1.0)
         DIFFUSION_FORMS.check(self.diffusion)
-        check_range("tol", self.tol, 1e-12, 0.1)
         check_integer("seed", self.seed, 0, None)
         if not isinstance(self.shifting, bool):
             raise ParameterError("shifting", self.shifting, "true or false")
@@ -94,44 +81,27 @@ class CaseParams:
         check_range("shifting_A", self.shifting_A, 0.0, 6.0, lo_open=True)
         SHIFTING_SCALES.check(self.shifting_scale)
         check_range("p_background", self.p_background, 0.0, 100.0)
-        if self.dt is not None:
-            check_range("dt", self.dt, 0.0, lo_open=True)
         check_integer("vtk_every", self.vtk_every, 0, None)
-        check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         if self.skin is not None:
             check_range("skin", self.skin, 0.0, 1.0)
-        ORDERINGS.check(self.order)
-        # the constrained scheme's own: checked here too, so that a WCSPH run refuses them as well
-        check_integer("max_iter", self.max_iter, 1, 1000)
-        check_range("compliance", self.compliance, 0.0, 0.1)
-        check_range("proximal", self.proximal, 0.0, 0.1)
-        VELOCITY_MODES.check(self.velocity)
-        QP_SOLVERS.check(self.qp_solver)
-        PRECONDITIONERS.check(self.precond)
-        FORMULATIONS.check(self.formulation)
-        check_range("stab_eps", self.stab_eps, 0.0, 1.0, lo_open=True)
 
     @classmethod
     def set_names(cls):
-        """Every ``--set`` name of this case: its own fields and the solver's (SolverParams)."""
-        return sorted([f.name for f in fields(cls) if f.name != "solver"] + list(SolverParams.names()))
+        """Every ``--set`` name of this case: its fields."""
+        return sorted(f.name for f in fields(cls))
 
     @classmethod
     def from_overrides(cls, overrides):
-        """Instance with ``overrides`` (name -> value) applied, types coerced, ranges checked; names of
-        SolverParams fields go into ``solver``."""
-        known = {f.name: f for f in fields(cls) if f.name != "solver"}
-        solver_fields = {f.name: f for f in fields(SolverParams)}
-        kw, skw = {}, {}
+        """Instance with ``overrides`` (name -> value) applied, types coerced, ranges checked; a retired name
+        (consph.schemes.constrained.params.RETIRED) is refused with its record."""
+        known = {f.name: f for f in fields(cls)}
+        kw = {}
         for name, value in (overrides or {}).items():
             if name in known:
                 kw[name] = _coerce(name, value, known[name])
-            elif name in solver_fields:
-                skw[name] = _coerce(name, value, solver_fields[name])
             else:
+                refuse_retired(name, value)
                 raise ParameterError("--set " + name, value, "one of " + ", ".join(cls.set_names()))
-        if skw:
-            kw["solver"] = SolverParams(**skw)
         return cls(**kw)
 
     def as_dict(self):

@@ -45,7 +45,7 @@ reference rho0 g (H - y) uses the nominal rho0 = 1000 kg/m^3, the mass per parti
 Resolution 20 by default (the run time: docs/decisions.md, 'Tanks: resolution 20 and status',
 which also gives the measured status of both schemes).  The constrained scheme applies the
 declared artificial viscosity with c = c0_factor u_ref
-(consph.schemes.constrained.integrator.ConstrainedParams.av_speed), the same numerical
+(consph.schemes.constrained.params.ConstrainedParams.av_speed), the same numerical
 viscosity as WCSPH; without it the still column never comes to rest (docs/decisions.md,
 'Artificial viscosity in the constrained scheme').
 

@@ -85,8 +85,7 @@ def _params(case):
     from consph.run.docs import parameter_rows
     c = get_case(case)
     p = c.Params()
-    defaults = {f.name: getattr(p, f.name) for f in dataclasses.fields(p) if f.name != "solver"}
-    defaults.update({f.name: getattr(p.solver, f.name) for f in dataclasses.fields(p.solver)})
+    defaults = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
     docs = parameter_rows(c.name)
     width = max(len(n) for n in defaults) + 2
     for name in c.Params.set_names():

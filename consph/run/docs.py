@@ -56,7 +56,7 @@ def parameter_rows(case, docs=None):
     rows = {}
     own = [h for h in docs if h.startswith("Case parameters:") and
            case in [n.strip() for n in h.split(":", 1)[1].split(",")]]
-    for heading in ["Common parameters", "Constraint-solver tuning"] + own:
+    for heading in ["Common parameters", "Constrained-scheme parameters"] + own:
         for r in docs.get(heading, []):
             rows[r.get("name", "")] = (r.get("units", ""), r.get("range", ""), r.get("meaning", ""))
     return rows

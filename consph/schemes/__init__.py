@@ -3,7 +3,7 @@ from consph.registry import Registry
 
 SCHEMES = Registry("scheme", {
     "wcsph": "consph.schemes.wcsph:WCSPH",
-    "constrained": "consph.schemes.constrained.integrator:Constrained",   # lazy: WCSPH runs never import it
+    "constrained": "consph.schemes.constrained.base:Constrained",   # lazy: WCSPH runs never import it
 })
 
 

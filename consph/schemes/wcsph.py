@@ -20,9 +20,10 @@ import numpy as np
 
 from consph.errors import ParameterError, check_range
 from consph.schemes import timestep
-from consph.schemes.base import ORDERINGS, Scheme
+from consph.schemes.base import Scheme
 from consph.schemes.diagnostics import check_state
 from consph.schemes.integrate import correct, max_norm, predict
+from consph.schemes.params import StepParams, by_name
 from consph.sph.boundaries import extrapolate_walls
 from consph.sph.eos import Tait, density_from_pressure, pressure_from_density
 from consph.sph.neighbours import VerletList
@@ -31,35 +32,24 @@ from consph.sph.shifting import shift
 from consph.sph.terms import FreeSurface, RatesContext, Shifting, Walls, pack_rates
 
 
-@dataclass(frozen=True)
-class WCSPHParams:
-    """Scheme parameters.
+@dataclass(frozen=True, kw_only=True)
+class WCSPHParams(StepParams):
+    """Scheme parameters: those of every scheme (consph.schemes.params.StepParams: cfl, the acoustic
+    Courant number; dt, rho_err_bound, order) and
 
     c0 : sound speed (m/s), > 0        gamma : Tait exponent (7 for water)
-    cfl : acoustic Courant number C in (0, 1]
-    dt : forced time step (s) or None (adaptive, min of the limits of consph.schemes.timestep)
-    rho_err_bound : stop when max |rho/rho0 - 1| exceeds it
-    skin : Verlet skin as a fraction of the kernel support, >= 0
-    order : row ordering at neighbour rebuilds (consph.schemes.base.ORDERINGS)
+    skin : Verlet skin as a fraction of the kernel support, [0, 1]
     p_background : background pressure of the EOS (Pa), >= 0 (consph.sph.eos)
     """
     c0: float
     gamma: float = 7.0
-    cfl: float = 0.25
-    dt: float | None = None
-    rho_err_bound: float = 0.1
     skin: float = 0.2
-    order: str = "scene"
     p_background: float = 0.0
 
     def __post_init__(self):
+        super().__post_init__()
         Tait(1.0, self.c0, self.gamma, self.p_background)
-        check_range("cfl", self.cfl, 0.0, 1.0, lo_open=True)
-        if self.dt is not None:
-            check_range("dt", self.dt, 0.0, lo_open=True)
-        check_range("rho_err_bound", self.rho_err_bound, 0.0, 1.0, lo_open=True)
         check_range("skin", self.skin, 0.0, 1.0)
-        ORDERINGS.check(self.order)
 
 
 class WCSPH(Scheme):
@@ -83,7 +73,7 @@ class WCSPH(Scheme):
         if p.p_background > 0.0 and scene.has(FreeSurface):
             raise ParameterError("p_background", p.p_background,
                                  "0 with a free surface (its pressure is 0 there; only confined flows take one)")
-        kw = dict(c0=p.c0_factor * scene.u_ref, cfl=p.cfl, dt=p.dt, rho_err_bound=p.rho_err_bound, order=p.order,
+        kw = dict(by_name(p, StepParams), c0=p.c0_factor * scene.u_ref,
                   p_background=p.p_background * scene.rho0 * scene.u_ref ** 2)
         if p.skin is not None:
             kw["skin"] = p.skin

@@ -458,34 +458,3 @@ def j_pairs(nc, nmove, gptr, gidx, gvec, m, u, out):
                 du += gvec[q, 2] * d2
             s += m[k] * du
         out[j] = s
-
-
-def compact_laplacian(nc, kernel, h, nl, m, rho0, dim):
-    """Pair weights of the compact SPH Laplacian on the first ``nc`` rows (Brookshaw 1985; Cummins &
-    Rudman 1999, Eq. 17, with the symmetric volume V_j + V_k): (L x)_j = sum_k w_jk (x_j - x_k),
-    w_jk = (V_j + V_k) (-F_jk) >= 0, V = m / rho0 (m^dim), k over the constraint rows within the
-    support; its symbol is |k|^2 at small k and near its maximum at the lattice's Nyquist modes,
-    where J M^-1 J^T vanishes.  Returns (lptr (nc+1,), lidx (npairs,) int32, lw (npairs,), 1/m^2).
-
-    References: Brookshaw, L. (1985), Proc. Astron. Soc. Aust. 6, 207-210; Cummins, S.J. &
-    Rudman, M. (1999), J. Comput. Phys. 152, 584-607.
-    """
-    rows = np.repeat(np.arange(nc), np.diff(nl.offsets[:nc + 1]))
-    cols = nl.indices[:int(nl.offsets[nc])].astype(np.int64)
-    x, length, periodic = nl.geometry()           # r_jk from positions, as pair_vector (minimum image)
-    r2 = np.zeros(rows.size)
-    for a in range(dim):
-        d = x[rows, a] - x[cols, a]
-        if periodic[a]:
-            far = np.abs(d) > 0.5 * length[a]
-            d[far] -= length[a] * np.rint(d[far] / length[a])
-        r2 += d * d
-    r = np.sqrt(r2)
-    keep = (cols < nc) & (r > 0.0) & (r < kernel.support * h)
-    rows, cols, r = rows[keep], cols[keep], r[keep]
-    F = kernel.dWdr(r, h, dim) / r                                # grad_j W_jk = F r_jk, F <= 0
-    V = m[:nc] / rho0
-    lw = (V[rows] + V[cols]) * (-F)
-    lptr = np.zeros(nc + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=nc), out=lptr[1:])
-    return lptr, cols.astype(np.int32), np.ascontiguousarray(lw)

@@ -1,15 +1,15 @@
 """Overlapping block-Jacobi (additive Schwarz) preconditioning of the equality solves.
 
 Why: on disordered particles the operator A = (dt^2/2) J M^-1 J^T + eps I of
-:mod:`consph.schemes.constrained.solvers` has a band of small eigenvalues that are not smooth
+:mod:`consph.schemes.constrained.operator` has a band of small eigenvalues that are not smooth
 (near-null vectors of J^T: multiplier patterns that exert almost no force, the checkerboard of
 a lattice spread out by disorder): they slow Jacobi-PCG down, a coarse space does not
 represent them, and local exact solves do (docs/decisions.md, 'Preconditioners: Schwarz,
-Jacobi, AMG').
+Jacobi, AMG'); the choice by name: :mod:`consph.schemes.constrained.preconditioners`.
 
 The preconditioner.  The constraint rows are binned on ``ngrids`` cell grids of
 ``block`` particle spacings, the second shifted by half a block along every axis
-(``schwarz_grids``, ``schwarz_block``: docs/decisions.md, 'Schwarz block size and grids').  On
+(2 grids of 6 spacings, :class:`consph.schemes.constrained.preconditioners.SchwarzPrecond`; docs/decisions.md, 'Schwarz block size and grids').  On
 every block B of every grid the dense principal submatrix A_BB is assembled from the
 pair gradients (A_jk = coef sum_i (1/m_i) grad_i sigma_j . grad_i sigma_k + eps delta_jk,
 accumulated particle by particle, so each i costs (rows of B it touches)^2) and
@@ -190,15 +190,15 @@ def _apply(grid_ptr, bptr, brows, fptr, fval, w, r, z):
 
 
 class Schwarz:
-    """The preconditioner of an operator (consph.schemes.constrained.solvers.Operator) at row positions ``x``."""
+    """The preconditioner of an operator (consph.schemes.constrained.operator.Operator) at row positions ``x``."""
 
     def __init__(self, op, x, dx, box, block, ngrids):
-        self.grid_ptr, self.bptr, self.brows = blocks(x[:op.nf], dx, box, block, ngrids)
+        self.grid_ptr, self.bptr, self.brows = blocks(x[:op.n_rows], dx, box, block, ngrids)
         sizes = np.diff(self.bptr)
         self.fptr = np.zeros(sizes.size + 1, np.int64)
         np.cumsum(sizes * (sizes + 1) // 2, out=self.fptr[1:])
         self.fval = np.empty(int(self.fptr[-1]), np.float32)
-        _factor(self.bptr, self.brows, self.fptr, op.gptr, op.gidx, op.gvec, op.m, op.coef, op.eps, op.nmove,
+        _factor(self.bptr, self.brows, self.fptr, op.gptr, op.gidx, op.gvec, op.m, op.coef, op.eps, op.n_moving,
                 get_num_threads(), int(sizes.max()), self.fval)
         self._w = np.empty(self.brows.size)     # scratch of the application
 

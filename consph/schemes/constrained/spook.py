@@ -6,17 +6,16 @@ relaxation time tau, and one linear(ised) solve per step gives the multipliers; 
 follow from the new velocities (symplectic Euler, first order in time).  One step:
 
 1. constraints at r^n: neighbour lists, summation density, sigma^n.  Guard: a step whose summation
-   density has max sigma > spook_guard first projects the positions to spook_guard / 2.  With
-   spook_sigma = "mls" (default) the fluid rows' sigma^n is then replaced by its linear-MLS fit
-   (consph.sph.mls; the density reinitialisation of Colagrossi & Landrini 2003, Sec. 2.4, applied
-   to the constraint's target)
+   density has max sigma > guard (0.08) first projects the positions to guard / 2.  The fluid rows'
+   sigma^n is then replaced by its linear-MLS fit (consph.sph.mls; the density reinitialisation of
+   Colagrossi & Landrini 2003, Sec. 2.4, applied to the constraint's target)
 2. RATES       f^n = f(r^n, v^n; lam^n); with spook_walls = "extrapolated" (default) the wall
                multipliers first from the fluid's pressure (Adami et al. 2012, Eq. 27)
 3. free velocity v* = v^n + dt f^n
 4. SOLVE       (A + 2 Y eps I) dlam = (dt/2) J (v* - Y v^n) + 2 Y sigma^n - 2 Y eps lam^n,
                A = (dt^2/2) J M^-1 J^T, Y = 1 / (1 + 4 tau / dt); v^{n+1} = v* - dt M^-1 J^T dlam,
                lam^{n+1} = lam^n + dlam (lam^n is the warm start); unilateral rows lam^{n+1} >= 0;
-               the solve stops at a residual whose pressure error is spook_p_tol rho0 u_ref^2
+               the solve stops at a residual whose pressure error is p_tol rho0 u_ref^2 (1e-3)
 5. positions   r^{n+1} = r^n + dt v^{n+1}  (5b: the scene's shifting, if declared)
 
 The compliance is given as an equivalent sound speed, eps = 1 / (m c_eq^2) with c_eq =
@@ -42,10 +41,12 @@ References
 - Lacoursiere, C. (2007), Ghosts and machines: regularized variational methods for interactive
   simulations of multibodies with dry frictional contacts, PhD thesis, Umea University.
 """
+import time
+
 import numpy as np
 
-from consph.schemes.constrained.integrator import Constrained
-from consph.schemes.diagnostics import check_state
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.constraints import j_u
 from consph.schemes.integrate import advance
 from consph.sph.boundaries import wall_pressure
 from consph.sph.mls import mls_linear
@@ -54,12 +55,19 @@ from consph.sph.shifting import shift
 
 
 class Spook(Constrained):
-    """:class:`~consph.schemes.constrained.integrator.Constrained` with SPOOK's step (module docstring);
-    the same state, outputs and checkpoints."""
+    """The ``spook`` formulation (module docstring); the base's state, outputs and checkpoints."""
+
+    # fixed values of retired settings (docs/decisions.md, 'One compliant, relaxed velocity-level solve per step')
+    guard = 0.08            # a step starting with max sigma above it first projects the positions to guard / 2
+    p_tol = 1e-3            # the solve's pressure error, in rho0 u_ref^2
+
+    def __init__(self, scene, params):
+        super().__init__(scene, params)
+        self._solve_built = True           # the last solve built its operator (the next builds it first)
 
     def c_eq(self):
         """The compliance's equivalent sound speed c_eq = spook_c_factor u_ref (m/s)."""
-        return self.params.solver.spook_c_factor * self.scene.u_ref
+        return self.params.spook_c_factor * self.scene.u_ref
 
     def compliance(self):
         """eps = 1 / (m c_eq^2) (1/J), m the constraint rows' mean mass."""
@@ -77,7 +85,7 @@ class Spook(Constrained):
 
     def constraint_rows(self, n, nf):
         """Constrained.constraint_rows; with spook_walls = "extrapolated" the fluid rows alone."""
-        return nf if self.params.solver.spook_walls == "extrapolated" else super().constraint_rows(n, nf)
+        return nf if self.params.spook_walls == "extrapolated" else super().constraint_rows(n, nf)
 
     def _wall_multipliers(self, nl):
         """spook_walls = "extrapolated": lam_w = lam_of_p(max(p_w, 0)), p_w the wall pressure extrapolated from the
@@ -105,26 +113,26 @@ class Spook(Constrained):
 
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
-        s, b, sp, nf, nc = self.scene, self.scene.box, self.params.solver, self.nf, self.nc
+        s, b, prm, nf, nc = self.scene, self.scene.box, self.params, self.nf, self.nc
         # 1. the constraints at r^n: sigma^n = rho(r^n) / rho0 - 1 (summation density, Ellero et al. 2007, Eq. 20)
         nl = self.neighbour_lists()
         self.solver.summation_density(nl, self.rho)
         sigma = self.rho[:nc] / self.rho0 - 1.0
         guard = None
-        if self.solver.residual(sigma) > sp.spook_guard:
+        if self.solver.residual(sigma) > self.guard:
             # guard, on the summation density itself: the position projection of the projection formulation, to
             # half the bound
-            guard = self.solver.guard(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1, self.t,
-                                      0.5 * sp.spook_guard)
+            self.solver.begin(self.x)
+            guard = self.solver.project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1,
+                                                  self.t, tol=0.5 * self.guard)
             nl = self.neighbours.nl
             sigma = self.rho[:nc] / self.rho0 - 1.0
-        if sp.spook_sigma == "mls":
-            # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
-            self._sigma_fit(nl, sigma)
+        # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
+        self._sigma_fit(nl, sigma)
         # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n (spook_walls = "extrapolated": the wall
         #    multipliers from the fluid's pressure first)
         ramp_body(s, self.terms.body, self.t)
-        if self.walls and nc == nf and sp.spook_walls == "extrapolated":
+        if self.walls and nc == nf and prm.spook_walls == "extrapolated":
             self._wall_multipliers(nl)
         self.rates(self.f)
         # 3. free velocity v* = v^n + dt f^n (v^n kept for the relaxation term)
@@ -132,8 +140,7 @@ class Spook(Constrained):
         self.v[:nf] += dt * self.f
         # 4. SOLVE (Bodin et al. 2012, Eq. 9-10): (A + 2 Y eps) dlam = (dt/2) J (v* - Y v^n) + 2 Y (sigma - eps lam^n);
         #    v^{n+1} = v* - dt M^-1 J^T dlam, lam^{n+1} = lam^n + dlam, f^n carries lam^{n+1}
-        self.solver.solve_spook(dt, self.v, self._tmp, self.f, sigma, self.lam, nl, self.compliance(), sp.spook_tau,
-                                self.n_steps + 1, self.t + dt, guard)
+        self.solve(dt, self._tmp, sigma, nl, self.compliance(), prm.spook_tau, self.n_steps + 1, self.t + dt, guard)
         # 5. positions: r^{n+1} = r^n + dt v^{n+1} (moving walls with their velocity)
         advance(nf, dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
         self.move_bodies(self.t + dt)            # bodies with a prescribed motion at t^{n+1}
@@ -143,5 +150,63 @@ class Spook(Constrained):
                   self._tmp, self._f_new, self._drho, self.shifting.speed(s.u_ref), self.shifting.ale)
         self.t += dt
         self.n_steps += 1
-        return check_state(self.x, self.v, self.rho, nf, b, self.rho0, self.params.rho_err_bound, self.n_steps,
-                           self.t, one_sided=self.unilateral)
+        return self.check()
+
+    def solve(self, dt, vn, sigma, nl, eps, d, step, t, guard=None):
+        """SPOOK's velocity-level solve (Bodin, Lacoursiere & Servin 2012, Eq. 9 and 10).
+
+        The paper's system [M, -G^T; G, Sigma] [v^{n+1}; lam_p] = [M v^n + h f; -(4/h) Y g + Y G v^n],
+        Sigma = 4 eps / (h^2 (1 + 4 d)), Y = 1 / (1 + 4 d), d = tau / h, with the impulse lam_p =
+        -dt lam^{n+1} and v^{n+1} = v* - dt M^-1 J^T dlam (v* = v^n + dt f^n carries lam^n), reads
+        in the increment dlam = lam^{n+1} - lam^n, A = (dt^2/2) J M^-1 J^T:
+
+            (A + 2 Y eps I) dlam = (dt/2) J (v* - Y v^n) + 2 Y sigma^n - 2 Y eps lam^n.
+
+        ``self.v`` (N, dim) holds v* on fluid rows and the wall velocities; ``vn`` (nf, dim) is v^n;
+        ``sigma`` (nc,) is sigma(r^n), ``nl`` the lists at r^n; ``eps`` (1/J) the compliance; ``guard``
+        the guard projection's (residual before, after, iterations, inner iterations) or None.
+        Unilateral rows: the total lam^{n+1} >= 0 (a bound-constrained QP, MPRGP or OSQP).  Updates v
+        (to v^{n+1}), f (to carry lam^{n+1}) and lam in place; returns the step's record.
+        """
+        t0 = time.perf_counter()
+        sv, nf, nc = self.solver, self.nf, self.nc
+        v, lam = self.v, self.lam
+        sv.begin(self.x)
+        coef = 0.5 * dt * dt
+        y = 1.0 / (1.0 + 4.0 * d)
+        w = v.copy()                               # v* - Y v^n on fluid rows, (1 - Y) v_wall on wall rows
+        w[:nf] -= y * vn
+        w[nf:] *= 1.0 - y
+        jw = np.empty(nc)
+        s = self.scene
+        op = None
+        if self._solve_built:
+            # J w from the operator's pass (the last step needed an operator: this one likely does too)
+            op = sv.operator(nl, coef, 0.0, eps=2.0 * y * eps, ju=(w, jw))
+        else:
+            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), self.m,
+                self.rho0, w, jw)
+        rhs = 0.5 * dt * jw + 2.0 * y * (sigma - eps * lam[:nc])
+        # the max residual whose pressure error rho0 c_eq^2 |r| / (2 Y) is p_tol rho0 u_ref^2
+        tol = 2.0 * y * self.p_tol / self.params.spook_c_factor ** 2
+        it = 0
+        self._solve_built = bool(np.abs(rhs).max() > tol)
+        if self._solve_built:
+            # (else dlam = 0 meets the solve's stopping test, a steady or parallel flow: no operator needed)
+            if op is None:
+                op = sv.operator(nl, coef, 0.0, eps=2.0 * y * eps)
+            if sv.unilateral:
+                x, it = sv.qp(op, rhs, lam[:nc], tol)
+                x = np.maximum(lam[:nc] + x, sv.lo) - lam[:nc]     # lam >= 0 exactly at the bound
+            else:
+                x = np.zeros(nc)                                    # lam^n is the warm start: dlam = 0
+                it = sv.cg(op, rhs, x, tol)
+            sv.apply(dt, op, x, v, self.f, lam)
+        res = sv.residual(sigma)
+        res0, _, k, its = guard if guard is not None else (res, res, 0, 0)
+        sv.stats["guards"] = sv.stats.get("guards", 0) + (guard is not None)
+        return sv.record(step, t, dt, res0, res, k, its, it, lam, t0)
+
+    def resolved(self):
+        """Constrained.resolved, and the compliance's equivalent sound speed (m/s)."""
+        return dict(super().resolved(), spook_c_eq=self.c_eq())

@@ -1,33 +1,19 @@
-"""Constrained (Lagrange-multiplier) incompressible SPH on the seed's predictor-corrector.
+"""The constrained scheme's shared base: Lagrange-multiplier incompressible SPH on the seed's particles.
 
 The density constraints sigma_j = rho_j / rho0 - 1 = 0 of every fluid particle
 (Ellero, Serrano & Espanol 2007, Eq. 20; see :mod:`consph.schemes.constrained.constraints`) are
 enforced by multipliers lam_j whose force on particle i is
 -(1/m_i) sum_j lam_j grad_i sigma_j (Ellero et al. 2007, Eq. 21; Bodin, Lacoursiere
-& Servin 2012, Sec. 3).  One step:
-
-1. predictor   r^{n+1} = r^n + dt v^n + dt^2/2 f^n,  v^{n+1/2} = v^n + dt f^n
-2. RATES       f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n)   (constraint force with lam^n)
-3. corrector   v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n)
-3b. SHIFT      optional (scene declares Shifting): r^{n+1} -= D grad C, v^{n+1} += dr . grad v
-               (Lind et al. 2012, consph.sph.shifting), before the projections, so that the
-               position projection ends with max |sigma| <= tol and the velocity projection
-               with J v = 0 on the shifted particles (tests/test_shifting.py)
-4. SOLVE       (a) positions: r' = r^{n+1} + sum_j Omega_ij dlam_j,
-                   Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j, until max |sigma(r')| <= tol;
-               (b) velocities (velocity = "rattle", default): v'' = v' + (2/dt) sum_j Omega_ij dmu_j
-                   = v' - dt M^-1 J^T dmu with J v'' = 0, lam^{n+1} = lam^n + dmu;
-               (velocity = "seed": v' = v^{n+1} + (2/dt) sum_j Omega_ij dlam_j, lam += dlam).
+& Servin 2012, Sec. 3).  How the multipliers are found is the formulation's (a subclass, one module
+each, chosen by name from :data:`consph.schemes.constrained.FORMULATIONS`): its :meth:`step`.  This
+base holds what they share: the state and its rows, the constraint rows (with a free surface the
+walls carry unilateral rows too), the rest density, the declared terms and RATES, the walls, the
+pressure of a multiplier, the time-step limits, the record and the checkpoints.
 
 **lam is a total carried by f; the solves find increments.**  f^n, and hence the
 predictor and RATES, already carry the constraint force of lam^n, so a still column
 in equilibrium has sigma = 0 after the predictor and J v = 0 after the corrector:
-both increments vanish and its pressure is not applied twice.  After (b) f^n is
-updated to carry lam^{n+1}.
-
-The projections (a) and (b), the free surface and the periodic mean mode are documented in
-:mod:`consph.schemes.constrained.solver`; the measurements behind their design choices in
-docs/decisions.md ("The constrained formulation", "Constraint solver").
+both increments vanish and its pressure is not applied twice.
 
 Pressure.  Comparing the constraint force -(lam_a m_b / m_a + lam_b)/rho0 grad_a W_ab
 (consph.sph.pairs.constraint_force) with the SPH pressure force
@@ -41,36 +27,38 @@ References
 - Ellero, M., Serrano, M. & Espanol, P. (2007), Incompressible smoothed particle
   hydrodynamics, J. Comput. Phys. 226, 1731-1752.
 - Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526.
-- Andersen, H.C. (1983), Rattle: a "velocity" version of the Shake algorithm for
-  molecular dynamics calculations, J. Comput. Phys. 52, 24-34.
 - Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
-- Lind, S.J., Xu, R., Stansby, P.K. & Rogers, B.D. (2012), J. Comput. Phys. 231, 1499-1523.
 - Monaghan, J.J. (1992), Smoothed particle hydrodynamics, Annu. Rev. Astron. Astrophys. 30,
   543-574 (the artificial viscosity, applied where the scene declares it).
 """
 import numpy as np
 
+import abc
+import dataclasses
+
 from consph.errors import ParameterError
 from consph.schemes import timestep
 from consph.schemes.base import Scheme
+from consph.schemes.constrained import FORMULATIONS
+from consph.schemes.constrained.constraint_solver import ConstraintSolver
 from consph.schemes.constrained.constraints import density, reference_density
-from consph.schemes.constrained.params import ConstrainedParams, SolverParams
-from consph.schemes.constrained.solver import ConstraintSolver
+from consph.schemes.constrained.params import ConstrainedOptions, ConstrainedParams
 from consph.schemes.diagnostics import check_state
-from consph.schemes.integrate import correct, max_norm, predict
+from consph.schemes.integrate import max_norm
+from consph.schemes.params import StepParams, by_name
 from consph.sph.boundaries import extrapolate_walls, wall_pressure
 from consph.sph.neighbours import VerletList
-from consph.sph.rates import fluid_rates, ramp_body, viscous_eigenvalue
-from consph.sph.shifting import shift
+from consph.sph.rates import fluid_rates, viscous_eigenvalue
 from consph.sph.terms import DensityDiffusion, FreeSurface, RatesContext, Shifting, Walls, pack_rates
 
 
 class Constrained(Scheme):
-    """The constrained integrator; owns the state (``x, v, rho, p``) of a Scene.
+    """The base of the formulations; owns the state (``x, v, rho, p``) of a Scene.
 
     ``lam`` (N,) holds the multipliers (J, per metre of depth in 2D; 0 for wall rows without
     constraints); ``rho0`` is the constraint rest density (kg/m^3); ``solver`` the
-    :class:`~consph.schemes.constrained.solver.ConstraintSolver` of stage 4.
+    :class:`~consph.schemes.constrained.constraint_solver.ConstraintSolver` of the multiplier solves.
+    Build one with :meth:`build` (the formulation named by ``params.formulation``).
     """
 
     name = "constrained"
@@ -89,23 +77,23 @@ class Constrained(Scheme):
         return ConstrainedParams.skin
 
     @classmethod
+    def build(cls, scene, params):
+        """The formulation ``params.formulation`` (consph.schemes.constrained.FORMULATIONS) for ``scene``."""
+        return FORMULATIONS[params.formulation](scene, params)
+
+    @classmethod
     def from_case(cls, scene, p):
-        """From case parameters ``p`` (consph.cases.base.CaseParams): the artificial viscosity's speed is
-        c0_factor u_ref, as WCSPH's sound speed."""
-        kw = dict(cfl=p.cfl, dt=p.dt, tol=p.tol, rho_err_bound=p.rho_err_bound, av_speed=p.c0_factor * scene.u_ref,
-                  max_iter=p.max_iter, velocity=p.velocity, qp_solver=p.qp_solver, precond=p.precond,
-                  compliance=p.compliance, proximal=p.proximal, solver=p.solver, order=p.order,
-                  formulation=p.formulation, stab_eps=p.stab_eps)
+        """From case parameters ``p`` (consph.cases.base.CaseParams): :meth:`params_from_case`."""
+        return cls.build(scene, cls.params_from_case(p, scene.u_ref))
+
+    @staticmethod
+    def params_from_case(p, u_ref):
+        """The ConstrainedParams of case parameters ``p``, the fields taken by name; the artificial viscosity's
+        speed is c0_factor u_ref (m/s), as WCSPH's sound speed."""
+        kw = dict(by_name(p, StepParams, ConstrainedOptions), av_speed=p.c0_factor * u_ref)
         if p.skin is not None:
             kw["skin"] = p.skin
-        return cls(scene, ConstrainedParams(**kw))
-
-    def __new__(cls, scene, params):
-        """formulation "spook" builds :class:`consph.schemes.constrained.spook.Spook` (its own step)."""
-        if params.formulation == "spook" and cls is Constrained:
-            from consph.schemes.constrained.spook import Spook      # (spook.py imports this module)
-            cls = Spook
-        return super().__new__(cls)
+        return ConstrainedParams(**kw)
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
@@ -196,12 +184,6 @@ class Constrained(Scheme):
         fluid_rates(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.vg, self.rho, self.p, self.m,
                     self.terms, f, self._drho)
 
-    def reorder(self, perm):
-        """Scheme.reorder, and the AMG hierarchy (built for the old row order) rebuilt at its next use."""
-        super().reorder(perm)
-        if self.solver.amg is not None:
-            self.solver.amg.stale = True
-
     # ------------------------------------------------------------------ time step
     def dt_limits(self):
         """Flow CFL on max(|v|max, u_ref), viscous and force limits (s); no sound speed."""
@@ -211,31 +193,13 @@ class Constrained(Scheme):
                                c0=None, vmax=vmax, u_ref=self.scene.u_ref)
 
     # ------------------------------------------------------------------ the step
+    @abc.abstractmethod
     def step(self, dt):
-        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid."""
-        b = self.scene.box
-        # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n (f^n carries lam^n)
-        predict(self.nf, dt, self.x, self.v, self.f, self.rho, None, self.kind, b.lo, b.length, b.periodic)
-        # (bodies with a prescribed motion at t^{n+1}; gravity ramp: the body force of RATES at t^{n+1})
-        self.move_bodies(self.t + dt)
-        ramp_body(self.scene, self.terms.body, self.t + dt)
-        # 2. RATES: f^{n+1/2} = f(r^{n+1}, v^{n+1/2}; lam^n), constraint force -(1/m_i) sum_j lam_j grad_i sigma_j
-        self.rates(self._f_new)
-        # 3. corrector: v^{n+1} = v^{n+1/2} + dt/2 (f^{n+1/2} - f^n); f^n <- f^{n+1/2}
-        correct(self.nf, dt, self.v, self.f, self._f_new, self.rho, None, None)
-        # 3b. optional particle shifting on r^{n+1}, delta r = -D grad C (Lind et al. 2012, ISPH), before
-        #     the projections, so that sigma(r') = 0 and J v'' = 0 hold at the end of the step
-        if self.shifting is not None:
-            # scratch: _tmp (dr), _f_new (dv; copied into f by the corrector), _drho (drho; unused here)
-            shift(self.nf, self.space, self.neighbours.nl, self.x, self.v, self.rho, self.m, self.shifting.A, dt,
-                  self._tmp, self._f_new, self._drho, self.shifting.speed(self.scene.u_ref), self.shifting.ale)
-        # 4. SOLVE: A dlam = sigma, A = (dt^2/2) J M^-1 J^T; r' = r + Omega dlam, v' = v + (2/dt) Omega dlam,
-        #    lam^{n+1} = lam^n + dlam, f^n += -(1/m) J^T dlam; RATTLE: A mu = (dt/2) J v', v'' = v' - dt M^-1 J^T mu
-        self.solver.solve(dt, self.x, self.v, self.f, self.rho, self.lam, self.neighbours, self.n_steps + 1,
-                          self.t + dt)
-        self.t += dt
-        self.n_steps += 1
-        return check_state(self.x, self.v, self.rho, self.nf, b, self.rho0,
+        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (the formulation's)."""
+
+    def check(self):
+        """The step's state checks (consph.schemes.diagnostics.check_state): max |rho/rho0 - 1| over fluid."""
+        return check_state(self.x, self.v, self.rho, self.nf, self.scene.box, self.rho0,
                            self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
 
     # ------------------------------------------------------------------ outputs
@@ -250,21 +214,14 @@ class Constrained(Scheme):
         return self.p
 
     def resolved(self):
-        """Scheme parameters resolved for this scene, for metrics.json."""
-        prm = self.params
-        return {"h": self.scene.h, "dx": self.scene.dx, "rho0": self.scene.rho0, "rho0_constraint": self.rho0,
-                "kernel": self.scene.kernel.name, "skin": prm.skin, "order": prm.order, "cfl": prm.cfl, "dt": prm.dt, "tol": prm.tol,
-                "max_iter": prm.max_iter, "cg_max_iter": prm.cg_max_iter, "rho_err_bound": prm.rho_err_bound,
-                "velocity": prm.velocity, "compliance": prm.compliance, "proximal": prm.proximal,
-                "formulation": prm.formulation, "stab_eps": prm.stab_eps,
-                "spook_c_eq": prm.solver.spook_c_factor * self.scene.u_ref if prm.formulation == "spook" else None,
-                "precond": prm.precond, "qp_solver": prm.qp_solver, "qp_solver_resolved": self.solver.qp.name,
-                "warm_start": prm.warm_start, "surface_deficit": prm.surface_deficit,
-                "unilateral": self.unilateral, "periodic_projection": self.project,
-                "terms": [type(t).__name__ for t in self.scene.terms],
-                "av_speed": None if self.terms.artvisc is None else float(self.terms.artvisc[1]),
-                "terms_not_applied": ["DensityDiffusion"] if self.scene.has(DensityDiffusion) else [],
-                "solver": dict(vars(prm.solver))}
+        """Scheme parameters resolved for this scene (every field of ConstrainedParams by name), for metrics.json."""
+        return dict(dataclasses.asdict(self.params),
+                    h=self.scene.h, dx=self.scene.dx, rho0=self.scene.rho0, rho0_constraint=self.rho0,
+                    kernel=self.scene.kernel.name, qp_solver_resolved=self.solver.qp_choice.name,
+                    unilateral=self.unilateral, periodic_projection=self.project,
+                    terms=[type(t).__name__ for t in self.scene.terms],
+                    av_speed=None if self.terms.artvisc is None else float(self.terms.artvisc[1]),
+                    terms_not_applied=["DensityDiffusion"] if self.scene.has(DensityDiffusion) else [])
 
     def record(self):
         """The last step's solver record (RECORD_COLUMNS), or None before the first step."""
@@ -279,4 +236,4 @@ class Constrained(Scheme):
                                           mprgp_expansions_undone=self.solver.mprgp_cache.get("undone", 0))}
 
 
-__all__ = ["Constrained", "ConstrainedParams", "SolverParams"]
+__all__ = ["Constrained", "ConstrainedParams"]
