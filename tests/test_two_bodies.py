@@ -72,3 +72,21 @@ def test_two_bodies_step_with_every_formulation(layout, formulation):
     assert np.all(sim.x[:nf, 1][drop] < y0[drop])
     if layout == "drop-pool":
         assert np.abs(sim.x[:nf, 1][~drop] - y0[~drop]).max() < 0.5 * sim.scene.dx      # (no initial pressure: it settles)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS.names())
+def test_drop_falls_into_the_pool(formulation):
+    """Through the impact (the drop meets the pool at t ~ 0.2 s): the constraint holds (projection: max
+    |sigma| <= tol after every solve), nothing leaves the tank, and the drop ends in the pool."""
+    s = two_bodies(24, "drop-pool")
+    sim = Constrained.build(s, ConstrainedParams(formulation=formulation))
+    nf, dx = sim.nf, s.dx
+    drop = sim.x[:nf, 1] > 0.34
+    while sim.t < 0.3:
+        sim.step(sim.stable_dt())
+        if formulation == "projection":
+            assert sim.last["residual_after"] <= sim.params.tol
+    assert np.all(np.isfinite(sim.x[:nf]))
+    assert sim.x[:nf, 0].min() > 0.0 and sim.x[:nf, 0].max() < 1.0 and sim.x[:nf, 1].min() > 0.0
+    pool_top = 1.0 / 3.0
+    assert sim.x[:nf, 1][drop].min() < pool_top + dx          # the drop reached the pool's surface
