@@ -67,10 +67,12 @@ def _shuffled(scene, seed):
 
 # per scheme: the forced dt, extra settings, and the agreement required of x (in dx), v (of max |v|), p (of max |p|).
 # The constrained solves stop at a tolerance, and a different summation order stops them at a different
-# iterate: at tol = 1e-3 the runs differ by 2e-2 dx, at 1e-5 by 7e-4 dx, at 1e-7 by 1e-7 dx (measured), so
-# the comparison runs at tol = 1e-7 (measured: WCSPH 1e-14, 5e-15, 3e-14; constrained 1.2e-7, 2.4e-7, 1.2e-5).
+# iterate: at tol = 1e-3 the runs differ by 2e-2 dx, at 1e-5 by 7e-4 dx (measured), so the comparison runs at
+# tol = 1e-8 (measured: WCSPH 1e-14, 5e-15, 3e-14; constrained 1.7e-7, 2.7e-7, 9.6e-6; at 1e-7 1.65e-6, 4.5e-6,
+# 1.0e-4 since the rest density of a full support, 4432f91: this N = 8 column starts at rest, no longer 1 %
+# compressed, and its run differs; before it, 1.2e-7, 2.4e-7, 1.2e-5 at 1e-7).
 ORDER_RUNS = {"wcsph": (5e-4, {}, 1e-11, 1e-11, 1e-11),
-              "constrained": (2e-3, {"tol": 1e-7, "max_iter": 50, "qp_solver": "mprgp"}, 1e-6, 2e-6, 1e-4)}
+              "constrained": (2e-3, {"tol": 1e-8, "max_iter": 50, "qp_solver": "mprgp"}, 1e-6, 2e-6, 1e-4)}
 
 
 @pytest.mark.parametrize("scheme,order", [(s, "cell") for s in ORDER_RUNS] + [("wcsph", "morton")])
