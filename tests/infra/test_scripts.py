@@ -21,7 +21,7 @@ import traceback
 
 import pytest
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SCRIPT_DIRS = ("validation", "benchmarks")
 
 

@@ -38,7 +38,7 @@ from consph.sph.kernels import KERNELS
 from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, RatesContext,
                               pack_rates)
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "conventions.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "conventions.md"
 
 # `one of:` lists of parameters and options and the registry each must equal
 REGISTRIES = {"kernel": KERNELS, "viscosity": VISCOSITY_FORMS, "diffusion": DIFFUSION_FORMS,

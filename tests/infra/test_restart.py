@@ -114,7 +114,7 @@ def test_restart_after_sigkill(tmp_path):
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     args = ["dam-break", "--resolution", "8", "--t-end", "0.2", "--checkpoint-every", "2", "--quiet"]
     assert main(["run", *args, "--out", a]) == 0
-    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
     proc = subprocess.Popen([sys.executable, "-m", "consph.run.cli", "run", *args, "--out", b], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60

@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 
-ROOT = os.path.join(os.path.dirname(__file__), "..")
+ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "validation"))
 
 import study

@@ -45,7 +45,7 @@ import numpy as np
 
 import pytest
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 RUN = ["run", "dam-break", "--resolution", "8", "--t-end", "0.01", "--quiet"]
 TIMEOUT = 900          # s, per subprocess: a hung step fails instead of hanging the suite
 
