@@ -108,6 +108,7 @@ def _under(path, folder):
     return os.path.commonpath([path, folder]) == folder
 
 
+@pytest.mark.slow
 def test_non_editable_install_runs_dam_break(tmp_path):
     if importlib.util.find_spec("setuptools") is None:
         pytest.skip("setuptools is not importable in the test environment: nothing to build the package offline")

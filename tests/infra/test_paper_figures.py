@@ -4,6 +4,7 @@ import os
 import sys
 
 import numpy as np
+import pytest
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
 sys.path.insert(0, os.path.join(ROOT, "validation"))
@@ -31,6 +32,7 @@ def _dambreak(results):
                        header="T,Z", comments="")
 
 
+@pytest.mark.slow
 def test_figures_from_results_only(tmp_path):
     results, out = str(tmp_path / "results"), str(tmp_path / "out")
     rc = study.main("poiseuille", ["--schemes", "wcsph", "--resolutions", "8,10", "--t-end", "0.02",

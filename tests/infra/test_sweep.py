@@ -3,6 +3,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 from consph.run.cli import main
 from consph.run.sweep import read_csv, run_dir
@@ -34,6 +35,7 @@ def test_two_point_sweep_writes_csv_and_figures(tmp_path):
     assert np.isclose(fits["step_time_exponent_wcsph"], fit_power([float(r["n_fluid"]) for r in rows], per_step)[0])
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
     out = str(tmp_path / "sw")
     args = ["sweep", "couette", "--resolutions", "8,10", "--t-end", "0.01", "--set", "vtk_every=0", "--out", out]

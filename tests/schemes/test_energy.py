@@ -57,6 +57,7 @@ def _volume_mismatch(out):
     return float((np.mean(f["rho"][:nf]) - np.mean(sigma)) / s.rho0)
 
 
+@pytest.mark.slow
 def test_wcsph_shifting_in_a_closed_box_keeps_the_volume(tmp_path):
     """Cavity 20 x 20 at Re = 100 to t = 5 s with shifting: the ``ale`` density (the shift as a transport
     velocity in the continuity equation) keeps the density the particles' own, so the mean density does
@@ -75,6 +76,7 @@ def test_wcsph_shifting_in_a_closed_box_keeps_the_volume(tmp_path):
     assert ale["E_kin_last_mean"] == pytest.approx(plain["E_kin_last_mean"], rel=0.06)
 
 
+@pytest.mark.slow
 def test_constrained_cavity_energy_budget(tmp_path):
     """Constrained, cavity 20 x 20 to t = 5 s: the velocity projection only removes energy, so
     E_kin(end) - E_kin(0) <= integral (P - D) dt, by less than 2 % of the lid's input (measured -0.4 %).
