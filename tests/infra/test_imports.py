@@ -3,7 +3,7 @@ scheme's formulations once imported each other through a deferred import)."""
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "consph"
+PACKAGE = Path(__file__).resolve().parents[2] / "consph"
 
 
 def _modules(root):

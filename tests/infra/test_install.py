@@ -45,7 +45,7 @@ import numpy as np
 
 import pytest
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 RUN = ["run", "dam-break", "--resolution", "8", "--t-end", "0.01", "--quiet"]
 TIMEOUT = 900          # s, per subprocess: a hung step fails instead of hanging the suite
 
@@ -108,6 +108,7 @@ def _under(path, folder):
     return os.path.commonpath([path, folder]) == folder
 
 
+@pytest.mark.slow
 def test_non_editable_install_runs_dam_break(tmp_path):
     if importlib.util.find_spec("setuptools") is None:
         pytest.skip("setuptools is not importable in the test environment: nothing to build the package offline")
