@@ -54,7 +54,7 @@ from consph.schemes.constrained.constraints import jacobian
 from consph.sph.particles import lattice
 from consph.schemes.wcsph import WCSPH, WCSPHParams
 
-# the column is the solver scene of tests/test_constrained.py, kept with the tests' scenes (not a case)
+# the column is the solver scene of tests/schemes/test_constrained.py, kept with the tests' scenes (not a case)
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 from scenes import still_column  # noqa: E402
 

@@ -23,7 +23,7 @@ def periodic_box(n=12, dim=2, L=1.0, terms=(), kernel="cubic_spline", h_factor=1
 def still_column(n, H=1.0, layers=3):
     """An n x n water column of height H (m) filling a tank H wide (walls 1.5 H high, ``layers``
     layers of Adami walls), open top: Gravity, Walls and FreeSurface only, hydrostatic initial
-    pressure rho0 g (H - y).  The solver scene of tests/test_constrained.py and
+    pressure rho0 g (H - y).  The solver scene of tests/schemes/test_constrained.py and
     benchmarks/bench_constrained.py (no viscosity, cubic spline, h = 1.3 dx)."""
     dx = H / n
     b = sc.SceneBuilder(dim=2, dx=dx, rho0=RHO0)
@@ -42,7 +42,7 @@ def two_bodies(n=12, layout="drop-pool", H=1.0, layers=3):
     ``layout`` "drop-pool": a square drop H/3 across, 0.2 H above a pool H/3 deep; "side-by-side": two
     square drops H/3 across, H/3 apart, H/4 above the floor.  n: particles across H.  Gravity, Walls
     and FreeSurface; at rest, no initial pressure (the drops fall freely).  The scene of the two-bodies
-    crash (tests/test_two_bodies.py): the deepest particle by the bounding box sits beside the gap."""
+    crash (tests/schemes/test_two_bodies.py): the deepest particle by the bounding box sits beside the gap."""
     dx = H / n
     b = sc.SceneBuilder(dim=2, dx=dx, rho0=RHO0)
     a = H / 3.0

@@ -70,7 +70,7 @@ class DamBreakParams(CaseParams):
     (2010)'s form (diffusion = "antuono", the delta-SPH of Marrone et al. 2011), c0 = 10
     sqrt(g h_col).  Antuono's form is the consistent one: it vanishes on the hydrostatic
     density field, where Molteni & Colagrossi (2009)'s does not at the free surface
-    (tests/test_wcsph.py; docs/decisions.md, "Dam breaks: Antuono's delta-SPH form").
+    (tests/schemes/test_wcsph.py; docs/decisions.md, "Dam breaks: Antuono's delta-SPH form").
     rho_err_bound = 0.3 is a blow-up detector: the impact on the downstream wall compresses
     WCSPH by about 10 % at c0_factor = 10.
     """

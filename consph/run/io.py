@@ -86,7 +86,7 @@ _VTK_TYPES = {np.dtype("<f8"): "Float64", np.dtype("<i4"): "Int32", np.dtype("u1
 def write_points_vtu(base, x, data):
     """``base``.vtu: the points ``x`` (n, 3) as VTK vertices with the point arrays ``data`` (name -> (n,) or
     (n, 3)); returns the path.  The layout pyevtk's ``pointsToVTK`` writes (raw appended data, each array
-    a UInt64 byte count and its values; tests/test_outputs.py compares the bytes), written with numpy in one
+    a UInt64 byte count and its values; tests/infra/test_outputs.py compares the bytes), written with numpy in one
     piece: pyevtk packs the values one at a time with struct (0.8 s for 80,000 particles)."""
     n = x.shape[0]
     arrays = [("points", np.ascontiguousarray(x, dtype="<f8")),

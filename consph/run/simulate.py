@@ -9,7 +9,7 @@ diagnostic before re-raising :class:`~consph.errors.RunFailed`.
 With ``checkpoint_every`` K > 0 a checkpoint (:mod:`consph.run.checkpoint`) is written
 every K steps and at the end; :func:`restart_case` continues from the newest intact
 one, and gives the same final state as the uninterrupted run, bit for bit
-(tests/test_restart.py; the thread count does not matter either, tests/test_determinism.py).
+(tests/infra/test_restart.py; the thread count does not matter either, tests/infra/test_determinism.py).
 A restarted run's metrics.json adds ``restarted_from`` (directory, step, t); its
 ``wall_time_s`` is the total over the first run up to the checkpoint and the restart.
 

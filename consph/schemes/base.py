@@ -18,7 +18,7 @@ A scheme owns the state of one :class:`~consph.sph.scene.Scene` and exposes
 - :meth:`state` / :meth:`restore` for checkpoints: everything a step reads, named by
   :attr:`STATE` (dotted names reach into components such as the constraint solver), so that
   a restart continues bit for bit.  :attr:`SCRATCH` names the array attributes a step
-  overwrites before it reads them (or constants of the scene); tests/test_restart.py flags an
+  overwrites before it reads them (or constants of the scene); tests/infra/test_restart.py flags an
   array attribute that is in neither list.
 
 A new scheme is one module with a subclass and one line in :data:`consph.schemes.SCHEMES`.

@@ -4,7 +4,7 @@ These loops are serial: they are memory-bound and a few microseconds per thousan
 particles, less than a parallel launch costs on a loaded machine.
 
 The predictor carries the seed's slip corrected: r^{n+1} = r^n + dt v^n + dt^2/2 f^n
-(the notes print dt/2 f^n, which is not a length); tests/test_wcsph.py checks a
+(the notes print dt/2 f^n, which is not a length); tests/schemes/test_wcsph.py checks a
 free fall is exact and the temporal order is 2.
 """
 import numpy as np

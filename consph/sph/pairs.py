@@ -53,7 +53,7 @@ def laminar_viscosity(m_b, rho_a, rho_b, mu, vdotr_ab, r2_ab, h, dim):
     """2 (d + 2) mu m_b (v_ab . r_ab) / (rho_a rho_b (r_ab^2 + 0.01 h^2)).
 
     Monaghan (2005, Sec. 6) after Cleary (1998); 2 (d + 2) is the seed's factor 8 in 2D.
-    The sign is the one that dissipates kinetic energy (tests/test_wcsph.py).
+    The sign is the one that dissipates kinetic energy (tests/schemes/test_wcsph.py).
     """
     return 2.0 * (dim + 2) * mu * m_b * vdotr_ab / (rho_a * rho_b * (r2_ab + ETA2 * h * h))
 

@@ -1,7 +1,7 @@
 """Failure handling (issue 6, item 3): every blow-up mode is caught within a step of the first
 bad state, named, and the outputs written so far are kept.
 
-Modes: nan (a non-finite state), escaped (tests/test_inputs.py), penetration (a fluid particle
+Modes: nan (a non-finite state), escaped (tests/infra/test_inputs.py), penetration (a fluid particle
 through a wall), density (|rho/rho0 - 1| past rho_err_bound), constraint solve (the constrained
 scheme's projection does not converge).  The oracles are the states themselves: the same run
 with the check switched off shows the first step at which the state is bad.

@@ -218,7 +218,7 @@ def test_shifting_reorders_a_disordered_lattice(rng):
 
     The density follows the field (``taylor``): the disordered start carries rho0 everywhere, which the
     ``ale`` form takes as the particles' rest volumes and keeps (the pressure then holds the disorder;
-    tests/test_shifting.py checks that form against the summation density)."""
+    tests/unit/test_shifting.py checks that form against the summation density)."""
     from consph.sph.kernels import KERNELS
     s = periodic_box(n=16, terms=[sc.Viscosity(1e-3), sc.Shifting(2.0, density="taylor")], u_ref=0.1)
     sim = WCSPH(s, WCSPHParams(c0=1.0))

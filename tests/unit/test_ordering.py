@@ -3,7 +3,7 @@
 The rows of a scheme are re-sorted by cell at rebuilds (``--set order=cell``), fluid and walls
 each in their own block, carrying permanent ids; outputs come back in the scene's order.  A
 re-sort changes the order of every neighbour sum, so runs agree to rounding, not bit for bit;
-a restart across re-sorts is bit for bit (tests/test_restart.py, the ``-sorted`` runs).
+a restart across re-sorts is bit for bit (tests/infra/test_restart.py, the ``-sorted`` runs).
 """
 import dataclasses
 import os

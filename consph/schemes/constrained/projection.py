@@ -9,7 +9,7 @@ One step:
 3b. SHIFT      optional (scene declares Shifting): r^{n+1} -= D grad C, v^{n+1} += dr . grad v
                (Lind et al. 2012, consph.sph.shifting), before the projections, so that the
                position projection ends with max |sigma| <= tol and the velocity projection
-               with J v = 0 on the shifted particles (tests/test_shifting.py)
+               with J v = 0 on the shifted particles (tests/unit/test_shifting.py)
 4. SOLVE       (a) positions: r' = r^{n+1} + sum_j Omega_ij dlam_j,
                    Omega_ij = -(dt^2 / (2 m_i)) grad_i sigma_j, until max |sigma(r')| <= tol
                    (consph.schemes.constrained.constraint_solver, 'Position projection');
