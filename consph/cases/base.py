@@ -1,7 +1,7 @@
 """What every case shares: its parameters (the ``--set`` names) and its interface."""
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 

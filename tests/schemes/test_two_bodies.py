@@ -11,7 +11,6 @@ import pytest
 from consph.schemes.constrained.constraints import density, reference_density
 from consph.schemes.constrained.base import Constrained
 from consph.schemes.constrained.params import FORMULATIONS, ConstrainedParams
-from consph.sph import scene as sc
 from consph.sph.kernels import KERNELS
 from consph.sph.neighbours import VerletList
 

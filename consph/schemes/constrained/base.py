@@ -31,10 +31,10 @@ References
 - Monaghan, J.J. (1992), Smoothed particle hydrodynamics, Annu. Rev. Astron. Astrophys. 30,
   543-574 (the artificial viscosity, applied where the scene declares it).
 """
-import numpy as np
-
 import abc
 import dataclasses
+
+import numpy as np
 
 from consph.errors import ParameterError
 from consph.schemes import timestep

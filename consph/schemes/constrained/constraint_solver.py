@@ -54,14 +54,6 @@ def _displace(nf, coef, mjt, x, dr, lo, length, periodic):
                 x[i, d] = lo[d] + (x[i, d] - lo[d]) % length[d]
 
 
-@njit(cache=True)
-def kick(nf, a, dr, out):
-    """out += a dr on the fluid rows."""
-    for i in range(nf):
-        for d in range(out.shape[1]):
-            out[i, d] += a * dr[i, d]
-
-
 class ConstraintSolver:
     """The multiplier solves' shared services and caches (see the module docstring).
 

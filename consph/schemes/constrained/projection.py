@@ -40,13 +40,21 @@ References
 import time
 
 import numpy as np
+from numba import njit
 
 from consph.schemes.constrained.base import Constrained
-from consph.schemes.constrained.constraint_solver import kick
 from consph.schemes.constrained.constraints import j_pairs, j_u
 from consph.schemes.integrate import correct, predict
 from consph.sph.rates import ramp_body
 from consph.sph.shifting import shift
+
+
+@njit(cache=True)
+def kick(nf, a, dr, out):
+    """out += a dr on the fluid rows (the seed's kick, velocity = "seed")."""
+    for i in range(nf):
+        for d in range(out.shape[1]):
+            out[i, d] += a * dr[i, d]
 
 
 class Projection(Constrained):
