@@ -15,18 +15,22 @@ neighbour lists, so the pair terms are the ones the run integrates.
 import numpy as np
 
 from consph.sph.boundaries import extrapolate_walls
+from consph.sph.neighbours import NeighbourList
 from consph.sph.rates import fluid_rates
 from consph.sph.terms import viscous_only
 
 
-def _restricted(offsets, indices, keep):
-    """The CSR lists (offsets, indices) of the pairs whose column passes ``keep`` (a bool per column)."""
+def _restricted(nl, keep, nf):
+    """The lists of ``nl`` restricted to the pairs whose column passes ``keep`` (a bool per column), each row
+    still split at nf (the order within a row kept)."""
+    offsets, indices = nl.offsets, nl.indices
     mask = keep[indices]
     rows = np.repeat(np.arange(offsets.size - 1), np.diff(offsets))
     counts = np.bincount(rows[mask], minlength=offsets.size - 1)
+    below = np.bincount(rows[mask & (indices < nf)], minlength=offsets.size - 1)
     out = np.zeros_like(offsets)
     np.cumsum(counts, out=out[1:])
-    return out, np.ascontiguousarray(indices[mask])
+    return NeighbourList(out, np.ascontiguousarray(indices[mask]), nl.cutoff, nl.dim, out[:-1] + below)
 
 
 def wall_power(sim):
@@ -42,16 +46,15 @@ def wall_power(sim):
     rho, p = sim.rho.copy(), np.zeros(n)
     vg = np.zeros_like(v)
     if n > nf:
-        extrapolate_walls(nf, space, nl.offsets, nl.indices, x, v, rho, p, None, None, vg, pressure=False)
+        extrapolate_walls(nf, space, nl, x, v, rho, p, None, None, vg, pressure=False)
     acc, drho = np.zeros((nf, x.shape[1])), np.zeros(nf)
-    fluid_rates(nf, space, nl.offsets, nl.indices, x, v, vg, rho, p, m, terms, acc, drho)
+    fluid_rates(nf, space, nl, x, v, vg, rho, p, m, terms, acc, drho)
     internal = float(np.sum(m[:nf] * np.einsum("ij,ij->i", v[:nf], acc)))
     power = 0.0
     moving = np.nonzero(np.any(v[nf:] != 0.0, axis=1))[0] + nf
     for u in np.unique(v[moving], axis=0) if moving.size else ():
         keep = np.zeros(n, bool)
         keep[moving[np.all(v[moving] == u, axis=1)]] = True
-        off, ind = _restricted(nl.offsets, nl.indices, keep)
-        fluid_rates(nf, space, off, ind, x, v, vg, rho, p, m, terms, acc, drho)
+        fluid_rates(nf, space, _restricted(nl, keep, nf), x, v, vg, rho, p, m, terms, acc, drho)
         power += float(u @ np.sum(m[:nf, None] * acc, axis=0))
     return power, power - internal

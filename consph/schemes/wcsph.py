@@ -90,7 +90,7 @@ class WCSPH(Scheme):
         self.init_bodies()
         self.space = scene.pair_space()
         # wall rows sum over fluid neighbours only (Adami et al. 2012): no wall-wall pairs are listed
-        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nf)
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nf, split_at=nf)
         self.eos = Tait(scene.rho0, params.c0, params.gamma, params.p_background).as_array()
         if params.p_background > 0.0 and scene.has(FreeSurface):
             raise ParameterError("p_background", params.p_background,
@@ -115,11 +115,11 @@ class WCSPH(Scheme):
         nl = self.neighbour_lists()
         pressure_from_density(self.rho, self.nf, self.eos, self.p)
         if self.walls:
-            extrapolate_walls(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p,
+            extrapolate_walls(self.nf, self.space, nl, self.x, self.v, self.rho, self.p,
                               self.terms.body, self.eos, self.vg, wall_acc=self.wall_acc)
         if self.terms.grad_rho is not None:
-            density_gradient(self.nf, self.space, nl.offsets, nl.indices, self.x, self.rho, self.m, self.terms.grad_rho)
-        fluid_rates(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.vg, self.rho, self.p, self.m,
+            density_gradient(self.nf, self.space, nl, self.x, self.rho, self.m, self.terms.grad_rho)
+        fluid_rates(self.nf, self.space, nl, self.x, self.v, self.vg, self.rho, self.p, self.m,
                     self.terms, f, drho)
 
     def dt_limits(self):

@@ -14,16 +14,18 @@ import numpy as np
 from numba import njit, prange
 
 from consph.sph.eos import tait_density
-from consph.sph.kernels import norm, w_q
-from consph.sph.neighbours import pair_vector
+from consph.sph.kernels import kernel_id, norm, w_q
+from consph.sph.loops import PAIR_LOOP
+from consph.sph.neighbours import pair_delta
 
 
-def extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, eos, vg, pressure=True, wall_acc=None):
+def extrapolate_walls(nf, space, nl, x, v, rho, p, body, eos, vg, pressure=True, wall_acc=None):
     """Wall rows nf .. N-1: ghost velocity ``vg`` and, if ``eos`` is given, p and rho.
 
     Parameters
     ----------
     space : PairSpace       kernel and domain (consph.sph.scene.Scene.pair_space)
+    nl : NeighbourList      lists split at nf (consph.sph.neighbours, ``split_at``): a wall row's fluid columns
     x, v, vg : (N, dim)     positions (m), velocities and ghost velocities (m/s)
     rho, p : (N,)           density (kg/m^3) and pressure (Pa)
     body : (dim,) or None   body acceleration g (m/s^2); walls are not accelerated
@@ -33,64 +35,64 @@ def extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, eos, vg, 
     wall_acc : (N, dim) or None  the walls' accelerations a_w (m/s^2; bodies with a prescribed motion,
                             consph.sph.motion): Eq. 27 takes g - a_w; None: walls at rest or uniform motion
 
-    One compiled specialisation serves every call (a parallel loop costs about 4 s to compile):
-    an absent body force or EOS reaches the loop as a placeholder array and a flag.
+    One compiled specialisation per kernel and box serves every call (a parallel loop costs seconds to
+    compile): an absent body force or EOS reaches the loop as a placeholder array and a flag.
     """
     dim = x.shape[1]
-    _extrapolate(nf, space.kid, space.h, space.support, offsets, indices, x, space.length, space.periodic, v, rho,
+    _extrapolate(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, rho,
                  p, np.zeros(dim) if body is None else body, _NO_EOS if eos is None else eos, vg, pressure,
                  eos is not None, _NO_ACC if wall_acc is None else wall_acc, wall_acc is not None)
 
 
-def wall_pressure(nf, space, offsets, indices, x, v, rho, p, body, wall_acc=None):
+def wall_pressure(nf, space, nl, x, v, rho, p, body, wall_acc=None):
     """Wall rows nf .. N-1 of ``p`` (Pa) from the fluid (Adami et al. 2012, Eq. 27, with the body force and
     the walls' accelerations), nothing else changed (the constrained scheme's pressure of walls without
     multipliers)."""
-    extrapolate_walls(nf, space, offsets, indices, x, v, rho, p, body, None, np.empty_like(v), pressure=True,
-                      wall_acc=wall_acc)
+    extrapolate_walls(nf, space, nl, x, v, rho, p, body, None, np.empty_like(v), pressure=True, wall_acc=wall_acc)
 
 
 _NO_EOS = np.array([1.0, 1.0, 1.0, 0.0])     # the placeholder of an absent EOS (the flag ``density`` is then False)
 _NO_ACC = np.zeros((1, 3))                   # the placeholder of absent wall accelerations (flag ``accel`` False)
 
 
-@njit(cache=True, parallel=True)
-def _extrapolate(nf, kid, h, support, offsets, indices, x, length, periodic, v, rho, p, body, eos, vg, pressure,
+@njit(**PAIR_LOOP)
+def _extrapolate(nf, tag, h, offsets, split, indices, x, images, v, rho, p, body, eos, vg, pressure,
                  density, wall_acc, accel):
-    n, dim = v.shape
+    """Each wall row w sums its fluid columns (offsets[w] .. split[w]) in one straight loop: Shepard sums of
+    W, v W and (p_f + rho_f (g - a_w) . r_wf) W."""
+    n = v.shape[0]
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h)
-    rmax = support * h
-    scratch = np.empty((n - nf, dim))
+    inv_h = 1.0 / h
     for w in prange(nf, n):
-        rwf = scratch[w - nf]
-        sw = 0.0
-        sp = 0.0
-        for d in range(dim):
-            vg[w, d] = 0.0
-        for q in range(offsets[w], offsets[w + 1]):
+        xw0, xw1, xw2 = x[w, 0], x[w, 1] if dim > 1 else 0.0, x[w, 2] if dim > 2 else 0.0
+        # (g - a_w), constant over the row
+        g0 = body[0] - (wall_acc[w, 0] if accel else 0.0)
+        g1 = (body[1] - (wall_acc[w, 1] if accel else 0.0)) if dim > 1 else 0.0
+        g2 = (body[2] - (wall_acc[w, 2] if accel else 0.0)) if dim > 2 else 0.0
+        sw = sp = 0.0
+        u0 = u1 = u2 = 0.0
+        for q in range(offsets[w], split[w]):
             b = indices[q]
-            if b >= nf:
-                continue
-            r = pair_vector(x, w, b, length, periodic, rwf)
-            if r >= rmax:
-                continue
-            W = c * w_q(kid, r / h, dim)
+            r0, r1, r2, rsq = pair_delta(xw0, xw1, xw2, x, b, images)      # r_wf = r_w - r_f
+            W = c * w_q(kid, np.sqrt(rsq) * inv_h, dim)                       # 0 beyond the support
             sw += W
-            if pressure:
-                gr = 0.0
-                for d in range(dim):
-                    if accel:
-                        gr += (body[d] - wall_acc[w, d]) * rwf[d]   # (g - a_w) . r_wf
-                    else:
-                        gr += body[d] * rwf[d]             # g . r_wf, r_wf = r_w - r_f
-                sp += (p[b] + rho[b] * gr) * W             # Adami et al. 2012, Eq. 27
-            for d in range(dim):
-                vg[w, d] += v[b, d] * W
+            sp += (p[b] + rho[b] * (g0 * r0 + g1 * r1 + g2 * r2)) * W        # Adami et al. 2012, Eq. 27
+            u0 += v[b, 0] * W
+            if dim > 1:
+                u1 += v[b, 1] * W
+            if dim > 2:
+                u2 += v[b, 2] * W
         if sw > 0.0:
-            for d in range(dim):
-                vg[w, d] = 2.0 * v[w, d] - vg[w, d] / sw   # Adami et al. 2012, Eqs. 22-23
+            isw = 1.0 / sw
+            vg[w, 0] = 2.0 * v[w, 0] - u0 * isw                              # Adami et al. 2012, Eqs. 22-23
+            if dim > 1:
+                vg[w, 1] = 2.0 * v[w, 1] - u1 * isw
+            if dim > 2:
+                vg[w, 2] = 2.0 * v[w, 2] - u2 * isw
             if pressure:
-                p[w] = sp / sw
+                p[w] = sp * isw
         else:
             for d in range(dim):
                 vg[w, d] = v[w, d]

@@ -3,8 +3,8 @@
 Every kernel is written as W(r, h) = sigma_d / h^d * f(q) with q = r / h, so the
 normalisation ``sigma_d`` is a table per dimension and the shape ``f`` is shared by
 all dimensions.  Kernels are chosen by name from :data:`KERNELS`; jitted loops
-take the integer ``Kernel.kid`` and call :func:`w_q` / :func:`dw_q` (a switch on a
-loop-invariant integer, which LLVM hoists out of the pair loop).
+take ``Kernel.tag``, whose length numba compiles in (:func:`kernel_id`), and call :func:`w_q` /
+:func:`dw_q`: the kernel switch folds away at compile time and the pieces are branch-free.
 
 References
 ----------
@@ -39,28 +39,22 @@ _SUPPORT = np.array([2.0, 3.0, 2.0, 2.0])
 
 @njit(cache=True, inline="always")
 def w_q(kid, q, dim):
-    """Dimensionless shape f(q) of kernel ``kid`` (W = sigma_d h^-d f(q))."""
+    """Dimensionless shape f(q) >= 0 of kernel ``kid`` (W = sigma_d h^-d f(q)), 0 for q beyond the support.
+
+    Written without branches: each piece is a power of max(q_k - q, 0) (Monaghan & Lattanzio 1985's
+    cubic as 1/4 (2 - q)_+^3 - (1 - q)_+^3; Morris et al. 1997, Eq. 6; Wendland's u = (1 - q/2)_+), so a
+    pair loop stays one straight block; with a compile-time ``kid`` (:func:`kernel_id`) the switch folds away.
+    """
     if kid == CUBIC_SPLINE:
-        if q < 1.0:
-            return 1.0 - 1.5 * q * q + 0.75 * q * q * q
-        if q < 2.0:
-            return 0.25 * (2.0 - q) ** 3
-        return 0.0
+        t, u = max(2.0 - q, 0.0), max(1.0 - q, 0.0)
+        return 0.25 * t * t * t - u * u * u
     if kid == QUINTIC_SPLINE:
-        s = 0.0
-        if q < 3.0:
-            s += (3.0 - q) ** 5
-        if q < 2.0:
-            s -= 6.0 * (2.0 - q) ** 5
-        if q < 1.0:
-            s += 15.0 * (1.0 - q) ** 5
-        return s
-    if q >= 2.0:
-        return 0.0
-    u = 1.0 - 0.5 * q
+        t3, t2, t1 = max(3.0 - q, 0.0), max(2.0 - q, 0.0), max(1.0 - q, 0.0)
+        return t3 ** 5 - 6.0 * t2 ** 5 + 15.0 * t1 ** 5
+    u = max(1.0 - 0.5 * q, 0.0)
     if kid == WENDLAND_C2:
         if dim == 1:
-            return u ** 3 * (1.5 * q + 1.0)
+            return u * u * u * (1.5 * q + 1.0)
         return u ** 4 * (2.0 * q + 1.0)
     # WENDLAND_C4
     if dim == 1:
@@ -70,29 +64,19 @@ def w_q(kid, q, dim):
 
 @njit(cache=True, inline="always")
 def dw_q(kid, q, dim):
-    """Derivative df/dq of the shape of kernel ``kid``."""
+    """Derivative df/dq of the shape of kernel ``kid``, branch-free as :func:`w_q`; 0 at q = 0 and beyond the
+    support."""
     if kid == CUBIC_SPLINE:
-        if q < 1.0:
-            return -3.0 * q + 2.25 * q * q
-        if q < 2.0:
-            return -0.75 * (2.0 - q) ** 2
-        return 0.0
+        t, u = max(2.0 - q, 0.0), max(1.0 - q, 0.0)
+        return 3.0 * u * u - 0.75 * t * t
     if kid == QUINTIC_SPLINE:
-        s = 0.0
-        if q < 3.0:
-            s -= 5.0 * (3.0 - q) ** 4
-        if q < 2.0:
-            s += 30.0 * (2.0 - q) ** 4
-        if q < 1.0:
-            s -= 75.0 * (1.0 - q) ** 4
-        return s
-    if q >= 2.0:
-        return 0.0
-    u = 1.0 - 0.5 * q
+        t3, t2, t1 = max(3.0 - q, 0.0), max(2.0 - q, 0.0), max(1.0 - q, 0.0)
+        return -5.0 * t3 ** 4 + 30.0 * t2 ** 4 - 75.0 * t1 ** 4
+    u = max(1.0 - 0.5 * q, 0.0)
     if kid == WENDLAND_C2:
         if dim == 1:
-            return -1.5 * u ** 2 * (1.5 * q + 1.0) + 1.5 * u ** 3
-        return -5.0 * q * u ** 3
+            return -1.5 * u * u * (1.5 * q + 1.0) + 1.5 * u * u * u
+        return -5.0 * q * u * u * u
     if dim == 1:
         return -3.5 * q * u ** 4 * (2.0 * q + 1.0)
     return -(14.0 / 3.0) * q * u ** 5 * (2.5 * q + 1.0)
@@ -105,12 +89,19 @@ def norm(kid, dim, h):
 
 
 @njit(cache=True, inline="always")
-def gradient_factor(kid, c, h, rmax, r, dim):
-    """The pair-loop prologue: F_ab = (dW/dr) / r_ab, so that grad_a W_ab = F_ab r_ab, for 0 < r < rmax;
-    0 outside the support and for r = 0 (the loops skip F == 0).  ``c`` = norm(kid, dim, h) / h."""
-    if r >= rmax or r == 0.0:
-        return 0.0
-    return c * dw_q(kid, r / h, dim) / r
+def kernel_id(tag):
+    """The kernel id of ``tag`` (a :attr:`Kernel.tag`): len(tag) - 1, a compile-time constant of the loop that
+    takes the tag, so no kernel switch is left in its pair body (one compiled loop per kernel, each cached)."""
+    return len(tag) - 1
+
+
+@njit(cache=True, inline="always")
+def gradient_factor(kid, c, inv_h, r, inv_r, dim):
+    """The pair-loop prologue: F_ab = (dW/dr) / r_ab, so that grad_a W_ab = F_ab r_ab; 0 beyond the support
+    (the shape is 0 there) and at r = 0 (a select: ``inv_r`` may be inf there).  ``c`` = norm(kid, dim, h) / h,
+    ``inv_h`` = 1 / h, ``inv_r`` = 1 / r (the pair's shared reciprocal)."""
+    F = c * dw_q(kid, r * inv_h, dim) * inv_r
+    return F if r > 0.0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -119,6 +110,12 @@ class Kernel:
     name: str
     kid: int
     support: float
+
+    @property
+    def tag(self):
+        """The kernel as a jitted loop takes it: a tuple of kid + 1 Nones (:func:`kernel_id`), whose length
+        numba compiles in as a constant."""
+        return (None,) * (self.kid + 1)
 
     def W(self, r, h, dim):
         """W(r, h) in 1/m^dim; ``r`` scalar or array (m), ``h`` > 0 (m)."""

@@ -30,7 +30,8 @@ References
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from consph.errors import ParameterError, check_range
 
@@ -44,18 +45,18 @@ class NeighbourList:
     RATES does) never pays for the refresh.
     """
 
-    def __init__(self, offsets, indices, cutoff, dim):
+    def __init__(self, offsets, indices, cutoff, dim, split=None):
         self.offsets, self.indices, self.cutoff, self.dim = offsets, indices, cutoff, dim
+        self.split = offsets[1:].copy() if split is None else split   # (N,) each row's first column >= split_at
         self._rij = self._dist = None          # allocated on first access: the schemes' loops never read them
         self._stale = None
         self._follows = None                   # (x, box): the positions the lists were last given
 
     def geometry(self):
-        """(x (N, dim), box lengths, periodic flags) of the positions the lists follow: what a pair loop
-        needs to compute r_ij itself with :func:`pair_vector` (the same bits as ``rij`` and ``dist``); the
-        lengths and flags as tuples (dim then is a compile-time constant of the loop)."""
+        """(x (N, dim), :func:`images` of the box) of the positions the lists follow: what a pair loop needs
+        to compute r_ij itself with :func:`pair_delta`."""
         x, box = self._follows
-        return x, tuple(box.length.tolist()), tuple(box.periodic.tolist())
+        return x, images(box)
 
     @property
     def nnz(self):
@@ -194,6 +195,46 @@ def minimum_image(d, length, periodic, a):
     return d
 
 
+def images(box):
+    """The box as a pair loop takes it: per axis its length (m) where the axis is periodic, None where it is
+    not (a tuple of dim entries).  numba compiles one loop per pattern, in which :func:`wrap` of an open
+    axis is the identity and that of a periodic one branch-free: no flag is tested per pair."""
+    return tuple(float(box.length[a]) if box.periodic[a] else None for a in range(box.dim))
+
+
+def wrap(d, L):
+    """Minimum image of the coordinate difference ``d`` on an axis of period ``L`` (m), or ``d`` itself
+    where ``L`` is None (an open axis); jitted code only (see the overload below)."""
+    raise NotImplementedError("consph.sph.neighbours.wrap is for jitted code")
+
+
+@overload(wrap, inline="always")
+def _wrap(d, L):
+    if isinstance(L, types.NoneType):
+        return lambda d, L: d
+    # d - L rint(d / L): d itself (exactly: rint gives +-0) for |d| <= L/2, so no test is needed
+    return lambda d, L: d - L * np.rint(d * (1.0 / L))
+
+
+@njit(cache=True, inline="always")
+def pair_delta(xa0, xa1, xa2, x, b, images):
+    """(r0, r1, r2, |r|^2) of r = x_a - x_b (minimum image) for row a's coordinates ``xa0 .. xa2`` (0 beyond
+    dim) and row ``b`` of ``x``; ``images`` from :func:`images` (dim = len(images), a compile-time constant,
+    so the loops keep r in registers and an open axis costs no image test)."""
+    dim = len(images)
+    im = images + (None, None)                     # axes beyond dim typed too (their branches fold away)
+    r0 = wrap(xa0 - x[b, 0], im[0])
+    rsq = r0 * r0
+    r1 = r2 = 0.0
+    if dim > 1:
+        r1 = wrap(xa1 - x[b, 1], im[1])
+        rsq += r1 * r1
+    if dim > 2:
+        r2 = wrap(xa2 - x[b, 2], im[2])
+        rsq += r2 * r2
+    return r0, r1, r2, rsq
+
+
 @njit(cache=True)
 def _gather(x, order, xs):
     """xs[s] = x[order[s]]: positions in cell order, so a cell's particles are contiguous (a copy: serial)."""
@@ -232,12 +273,8 @@ def pair_vector(x, a, b, length, periodic, out):
     return np.sqrt(r2)
 
 
-_OPEN = (False, False, False)   # no periodic axis: pair_components never takes an image (nor loads the array's
-#                                 flags per candidate: the 3D N = 20 build 554 against 725 ms, one process alternating)
-
-
 @njit(cache=True, parallel=True)
-def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, n0, fill, counts, offsets, indices):
+def _pairs(x, xs, images, cutoff2, cell_of, start, order, adj, n0, fill, counts, offsets, indices):
     """Row i's neighbours within the cutoff, from its own and the adjacent cells (rows i >= n0: only
     j < n0): their number into ``counts``, and with ``fill`` their indices into
     ``indices[offsets[i]:offsets[i + 1]]``, as many as fit (exact offsets: all; a capacity: the count
@@ -245,9 +282,6 @@ def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, n0, fil
     loop costs about 2 s).  A cell lists its particles in increasing index, so a row i >= n0 stops at
     the first j >= n0 of each cell; the rows are visited in cell order (each row's result is the same)."""
     n, dim = x.shape
-    wrap = False
-    for a in range(dim):
-        wrap = wrap or periodic[a]
     for t in prange(n):
         i = order[t]
         cnt = 0
@@ -265,10 +299,7 @@ def _pairs(x, xs, length, periodic, cutoff2, cell_of, start, order, adj, n0, fil
                 j = order[s]
                 if j >= jmax:
                     break
-                if wrap:
-                    r2 = pair_components(xi0, xi1, xi2, xs, s, length, periodic)[3]
-                else:
-                    r2 = pair_components(xi0, xi1, xi2, xs, s, length, _OPEN)[3]
+                r2 = pair_delta(xi0, xi1, xi2, xs, s, images)[3]     # an open axis: no image taken
                 if r2 <= cutoff2 and j != i:
                     if fill and p < pend:
                         indices[p] = j
@@ -286,6 +317,23 @@ def _compact(counts, cap_off, buf, offsets):
         if src != dst:
             for k in range(counts[i]):
                 buf[dst + k] = buf[src + k]
+
+
+@njit(cache=True, parallel=True)
+def _partition(offsets, indices, n_split, out, split):
+    """Row i's columns below ``n_split`` first, then the others, each group in its order (a stable
+    partition), into ``out``; ``split[i]`` the position of row i's first column >= n_split."""
+    for i in prange(offsets.size - 1):
+        k = offsets[i]
+        for p in range(offsets[i], offsets[i + 1]):
+            if indices[p] < n_split:
+                out[k] = indices[p]
+                k += 1
+        split[i] = k
+        for p in range(offsets[i], offsets[i + 1]):
+            if indices[p] >= n_split:
+                out[k] = indices[p]
+                k += 1
 
 
 @njit(cache=True, parallel=True)
@@ -313,7 +361,7 @@ def _check_inputs(x, box, cutoff, cell_size):
                                  f">= 2 x cutoff = {2.0 * cutoff}")
 
 
-def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None):
+def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None, split_at=None):
     """Neighbour lists of ``x`` (N x dim, m) within ``cutoff`` (m) in ``box``.
 
     Positions on periodic axes may be any image; non-periodic axes clamp particles
@@ -324,7 +372,10 @@ def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None):
     only columns below it (None: every row lists every column).  ``hint`` (N,) int: each
     row's count at the last build (a Verlet rebuild); the rows are then filled in one pass
     into a capacity of 1.25 hint + 8 each and compacted, and only if a row overflowed are
-    they counted first.  The lists are the same with or without it.
+    they counted first.  The lists are the same with or without it.  ``split_at`` = n_s: every row lists
+    its columns below n_s first, then the others (a stable partition; ``nl.split`` (N,) the position of
+    each row's first column >= n_s), so a loop can sum the two ranges apart without an index test; None:
+    the cell order, ``nl.split`` = the rows' ends.
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     cutoff = float(cutoff)
@@ -336,6 +387,7 @@ def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None):
     cell_of, start, order, adj = _grid(x, box.lo, box.length, box.periodic, cell_size)
     counts = np.empty(n, dtype=np.int64)
     c2 = cutoff * cutoff
+    im = images(box)
     xs = np.empty_like(x)
     _gather(x, order, xs)
     offsets = np.zeros(n + 1, dtype=np.int64)
@@ -347,7 +399,7 @@ def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None):
         cap_off = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(cap, out=cap_off[1:])
         buf = np.empty(int(cap_off[-1]), dtype=np.int32)
-        _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, n0, True, counts, cap_off, buf)
+        _pairs(x, xs, im, c2, cell_of, start, order, adj, n0, True, counts, cap_off, buf)
         if np.all(counts <= cap):
             np.cumsum(counts, out=offsets[1:])
             _compact(counts, cap_off, buf, offsets)
@@ -355,12 +407,19 @@ def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None):
         buf = None
     if indices is None:
         indices0 = np.empty(0, dtype=np.int32)
-        _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, n0, False, counts, offsets, indices0)
+        _pairs(x, xs, im, c2, cell_of, start, order, adj, n0, False, counts, offsets, indices0)
         np.cumsum(counts, out=offsets[1:])
         nnz = int(offsets[-1])
         indices = np.empty(nnz, dtype=np.int32)        # half the bytes of int64: the lists are most of the memory
-        _pairs(x, xs, box.length, box.periodic, c2, cell_of, start, order, adj, n0, True, counts, offsets, indices)
-    nl = NeighbourList(offsets, indices, cutoff, x.shape[1])
+        _pairs(x, xs, im, c2, cell_of, start, order, adj, n0, True, counts, offsets, indices)
+    if split_at is None:
+        split = offsets[1:].copy()
+    else:
+        split = np.empty(n, dtype=np.int64)
+        out = np.empty_like(indices)
+        _partition(offsets, indices, int(check_range("split_at", split_at, 0, n)), out, split)
+        indices = out
+    nl = NeighbourList(offsets, indices, cutoff, x.shape[1], split)
     nl.mark_stale(x.copy(), box)          # rij, dist computed on first access (RATES never needs them)
     return nl
 
@@ -446,11 +505,14 @@ class VerletList:
         Extra list radius (m), >= 0.  0 rebuilds every call.
     partial_from : int or None
         Rows from this index on list only the columns below it (see :func:`build`).
+    split_at : int or None
+        Every row lists its columns below this index first (see :func:`build`).
     """
 
-    def __init__(self, box, radius, skin, partial_from=None):
+    def __init__(self, box, radius, skin, partial_from=None, split_at=None):
         self.box = box
         self.partial_from = partial_from
+        self.split_at = split_at
         self.radius = check_range("radius", float(radius), 0.0, lo_open=True)
         self.skin = check_range("skin", float(skin), 0.0)
         self.nl = None
@@ -480,7 +542,8 @@ class VerletList:
                 hint = np.diff(self.nl.offsets)
             self._hint = None
             self.nl = None                # the old lists go before the new ones are built: half the peak
-            self.nl = build(x, self.box, self.radius + self.skin, partial_from=self.partial_from, hint=hint)
+            self.nl = build(x, self.box, self.radius + self.skin, partial_from=self.partial_from, hint=hint,
+                            split_at=self.split_at)
             self._x0 = x.copy()
             self.n_builds += 1
         else:
@@ -502,6 +565,7 @@ class VerletList:
         self.nl, self._x0, self._hint = None, None, None
         if x0 is not None:
             self._x0 = np.array(x0, dtype=np.float64, copy=True)
-            self.nl = build(self._x0, self.box, self.radius + self.skin, partial_from=self.partial_from)
+            self.nl = build(self._x0, self.box, self.radius + self.skin, partial_from=self.partial_from,
+                            split_at=self.split_at)
             self.nl.mark_stale(x, self.box)
         self.n_builds = int(n_builds)

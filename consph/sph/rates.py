@@ -6,8 +6,10 @@ the loop visits the CSR neighbours b of a and accumulates dv_a/dt and drho_a/dt
 parameters or ``None``: numba compiles one specialisation per combination and
 prunes the terms a scene did not declare, so no flag is tested inside the loop.
 
-Particles are ordered fluid first: rows 0 .. nf-1 are fluid, the rest walls.  For
-a wall neighbour b the viscous term uses the no-slip ghost velocity ``vg[b]``
+Particles are ordered fluid first: rows 0 .. nf-1 are fluid, the rest walls, and each row lists its
+fluid neighbours before its wall neighbours (the lists' ``split``), so the two are summed in two
+loops, each without an index test.  For a wall neighbour b the viscous term uses the no-slip ghost
+velocity ``vg[b]``
 (Adami, Hu & Adams 2012, Eq. 23), all other terms the prescribed wall velocity.
 The delta-SPH diffusion acts between fluid particles only; in Antuono et al.'s form
 it needs the renormalised density gradient, a pre-pass (:func:`density_gradient`)
@@ -26,106 +28,156 @@ References
 import numpy as np
 from numba import njit, prange
 
-from consph.sph.kernels import gradient_factor, norm
-from consph.sph.neighbours import pair_components
-from consph.sph.pairs import (antuono_diffusion, artificial_viscosity, boundary_force, constraint_force, continuity,
-                    density_diffusion, laminar_viscosity, morris_viscosity, pressure_gradient)
+from consph.sph.kernels import gradient_factor, kernel_id, norm
+from consph.sph.loops import PAIR_LOOP, particle_factors
+from consph.sph.neighbours import pair_delta
+from consph.sph.pairs import (ETA2, antuono_diffusion, artificial_viscosity, boundary_force, constraint_force,
+                              continuity, density_diffusion, laminar_viscosity, morris_viscosity, pressure_gradient)
 
 
-def fluid_rates(nf, space, offsets, indices, x, v, vg, rho, p, m, terms, acc, drho):
+def fluid_rates(nf, space, nl, x, v, vg, rho, p, m, terms, acc, drho):
     """dv/dt and drho/dt of the fluid particles, into ``acc`` (nf, dim) (m/s^2) and ``drho`` (nf,) (kg/m^3/s).
 
     Parameters
     ----------
     nf : int                      number of fluid particles (rows 0 .. nf-1)
     space : PairSpace             kernel and domain (consph.sph.scene.Scene.pair_space)
-    offsets, indices              CSR neighbour lists (consph.sph.neighbours)
+    nl : NeighbourList            CSR lists split at nf (``split_at``, consph.sph.neighbours): each row's
+                                  fluid columns, then its wall columns
     x, v, vg : (N, dim)           positions, velocities; wall ghost velocities in rows >= nf
     rho, p, m : (N,)              density (kg/m^3), pressure (Pa), mass (kg)
     terms : RatesTerms            the declared terms' parameter arrays, None where undeclared
                                   (consph.sph.terms.pack_rates)
     """
-    _rates(nf, space.kid, space.h, space.support, offsets, indices, x, tuple(space.length.tolist()),
-           tuple(space.periodic.tolist()), v, vg, rho, p, m,
+    n = rho.size
+    irho, vol = np.empty(n), np.empty(n)
+    pr2 = np.empty(n if terms.pressure is not None else 0)
+    particle_factors(n, rho, m, p if terms.pressure is not None else None, irho, vol, pr2)
+    _rates(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, vg, rho, irho, vol, pr2, m,
            terms.pressure, terms.viscosity, terms.morris, terms.artvisc, terms.body, terms.diffusion,
            terms.constraint, terms.rho0, acc, drho, terms.grad_rho, terms.repulsion)
 
 
-@njit(cache=True, parallel=True)
-def _rates(nf, kid, h, support, offsets, indices, x, length, periodic, v, vg, rho, p, m,
+@njit(**PAIR_LOOP)
+def _rates(nf, tag, h, offsets, split, indices, x, images, v, vg, rho, irho, vol, pr2, m,
            pressure, viscosity, morris, artvisc, body, diffusion, constraint, rho0, acc, drho, grad_rho, repulsion):
-    """The lifting loop of :func:`fluid_rates`: every optional term as its own argument (None: pruned).
-    ``length`` and ``periodic`` are tuples, so ``dim`` is a compile-time constant and the loops over it unroll;
-    row a's values and sums live in registers (the same operations in the same order as an array form)."""
-    dim = len(length)
+    """The lifting loop of :func:`fluid_rates`: every optional term as its own argument (None: pruned), the kernel
+    (``tag``) and the box (``images``) compiled in.  Row a sums its fluid neighbours, then its wall neighbours
+    (two straight loops, no index test); each pair costs one division, shared by 1/r, 1/(r^2 + 0.01 h^2) and
+    2/(rho_a + rho_b), and every data-dependent choice is a select, so the loops vectorise."""
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
+    inv_h = 1.0 / h
+    e = ETA2 * h * h
     for a in prange(nf):
         xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
         va0, va1, va2 = v[a, 0], v[a, 1] if dim > 1 else 0.0, v[a, 2] if dim > 2 else 0.0
-        rho_a, p_a, m_a = rho[a], p[a], m[a]
+        rho_a, irho_a = rho[a], irho[a]
+        pr2_a = pr2[a] if pressure is not None else 0.0
+        lam_a_m_a = constraint[a] / m[a] if constraint is not None else 0.0
+        ga0 = ga1 = ga2 = 0.0
+        if grad_rho is not None:
+            ga0, ga1, ga2 = grad_rho[a, 0], grad_rho[a, 1] if dim > 1 else 0.0, grad_rho[a, 2] if dim > 2 else 0.0
         f0 = 0.0 if body is None else body[0]
         f1 = 0.0 if body is None or dim < 2 else body[1]
         f2 = 0.0 if body is None or dim < 3 else body[2]
         drho_a = 0.0
-        for q in range(offsets[a], offsets[a + 1]):
+        # fluid neighbours: every term, the density diffusion included
+        for q in range(offsets[a], split[a]):
             b = indices[q]
-            r0, r1, r2, rsq = pair_components(xa0, xa1, xa2, x, b, length, periodic)
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
             r = np.sqrt(rsq)
-            F = gradient_factor(kid, c, h, rmax, r, dim)   # grad_a W_ab = F r_ab
-            if F == 0.0:
-                continue
+            re = rsq + e
+            rs = rho_a + rho[b] if artvisc is not None else 1.0
+            den = r * re * rs
+            inv = 1.0 / den if r > 0.0 else 0.0            # the pair's one division; 0 for coincident particles
+            inv_r, inv_r2e = inv * re * rs, inv * r * rs
+            F = gradient_factor(kid, c, inv_h, r, inv_r, dim)   # grad_a W_ab = F r_ab
             u0, u1, u2 = va0 - v[b, 0], (va1 - v[b, 1]) if dim > 1 else 0.0, (va2 - v[b, 2]) if dim > 2 else 0.0
-            vdotr = 0.0 + u0 * r0
+            vdotr = u0 * r0
             if dim > 1:
                 vdotr += u1 * r1
             if dim > 2:
                 vdotr += u2 * r2
             s = 0.0
             if pressure is not None:
-                s += pressure_gradient(m[b], p_a, rho_a, p[b], rho[b])
+                s += pressure_gradient(m[b], pr2_a, pr2[b])
             if constraint is not None:
-                s += constraint_force(m_a, m[b], constraint[a], constraint[b], rho0)
+                s += constraint_force(m[b], lam_a_m_a, constraint[b], rho0)
             if viscosity is not None:
-                vgdotr = vdotr
-                if b >= nf:
-                    vgdotr = 0.0 + (va0 - vg[b, 0]) * r0
-                    if dim > 1:
-                        vgdotr += (va1 - vg[b, 1]) * r1
-                    if dim > 2:
-                        vgdotr += (va2 - vg[b, 2]) * r2
-                s += laminar_viscosity(m[b], rho_a, rho[b], viscosity[0], vgdotr, r * r, h, dim)
-            if morris is not None:
-                sm = morris_viscosity(m[b], rho_a, rho[b], morris[0], F, r * r, h)
-                if b >= nf:
-                    f0 += sm * (va0 - vg[b, 0])
-                    if dim > 1:
-                        f1 += sm * (va1 - vg[b, 1])
-                    if dim > 2:
-                        f2 += sm * (va2 - vg[b, 2])
-                else:
-                    f0 += sm * u0
-                    f1 += sm * u1
-                    f2 += sm * u2
+                s += laminar_viscosity(m[b], irho_a, irho[b], viscosity[0], vdotr, inv_r2e, dim)
             if artvisc is not None:
-                s += artificial_viscosity(m[b], rho_a, rho[b], vdotr, r * r, h, artvisc[0], artvisc[1])
+                s += artificial_viscosity(m[b], vdotr, inv_r2e, 2.0 * inv * r * re, h, artvisc[0], artvisc[1])
             s *= F
-            if repulsion is not None and b >= nf:
-                s += boundary_force(r, repulsion[0], repulsion[1])
+            if morris is not None:
+                sm = morris_viscosity(m[b], irho_a, irho[b], morris[0], F, rsq, inv_r2e)
+                f0 += sm * u0
+                f1 += sm * u1
+                f2 += sm * u2
             f0 += s * r0
             f1 += s * r1
             f2 += s * r2
-            drho_a += continuity(m[b], rho_a, rho[b], vdotr, F)
-            if diffusion is not None and b < nf:
+            drho_a += continuity(vol[b], rho_a, vdotr, F)
+            if diffusion is not None:
                 if grad_rho is None:
-                    drho_a += density_diffusion(m[b], rho_a, rho[b], r * r, F, h, diffusion[0], diffusion[1])
+                    drho_a += density_diffusion(vol[b], rho_a, rho[b], rsq, F, inv_r2e, h, diffusion[0], diffusion[1])
                 else:
-                    gdotr = 0.0 + 0.5 * (grad_rho[a, 0] + grad_rho[b, 0]) * r0
+                    gdotr = (ga0 + grad_rho[b, 0]) * r0
                     if dim > 1:
-                        gdotr += 0.5 * (grad_rho[a, 1] + grad_rho[b, 1]) * r1
+                        gdotr += (ga1 + grad_rho[b, 1]) * r1
                     if dim > 2:
-                        gdotr += 0.5 * (grad_rho[a, 2] + grad_rho[b, 2]) * r2
-                    drho_a += antuono_diffusion(m[b], rho_a, rho[b], gdotr, r * r, F, h, diffusion[0], diffusion[1])
+                        gdotr += (ga2 + grad_rho[b, 2]) * r2
+                    drho_a += antuono_diffusion(vol[b], rho_a, rho[b], 0.5 * gdotr, rsq, F, inv_r2e, h,
+                                                diffusion[0], diffusion[1])
+        # wall neighbours: the no-slip ghost velocity in the viscous terms (Adami et al. 2012, Eq. 23), the
+        # prescribed wall velocity elsewhere, the boundary force; no density diffusion
+        for q in range(split[a], offsets[a + 1]):
+            b = indices[q]
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+            r = np.sqrt(rsq)
+            re = rsq + e
+            rs = rho_a + rho[b] if artvisc is not None else 1.0
+            den = r * re * rs
+            inv = 1.0 / den if r > 0.0 else 0.0
+            inv_r, inv_r2e = inv * re * rs, inv * r * rs
+            F = gradient_factor(kid, c, inv_h, r, inv_r, dim)
+            u0, u1, u2 = va0 - v[b, 0], (va1 - v[b, 1]) if dim > 1 else 0.0, (va2 - v[b, 2]) if dim > 2 else 0.0
+            vdotr = u0 * r0
+            if dim > 1:
+                vdotr += u1 * r1
+            if dim > 2:
+                vdotr += u2 * r2
+            s = 0.0
+            if pressure is not None:
+                s += pressure_gradient(m[b], pr2_a, pr2[b])
+            if constraint is not None:
+                s += constraint_force(m[b], lam_a_m_a, constraint[b], rho0)
+            if viscosity is not None or morris is not None:
+                w0 = va0 - vg[b, 0]
+                w1 = (va1 - vg[b, 1]) if dim > 1 else 0.0
+                w2 = (va2 - vg[b, 2]) if dim > 2 else 0.0
+                if viscosity is not None:
+                    wdotr = w0 * r0
+                    if dim > 1:
+                        wdotr += w1 * r1
+                    if dim > 2:
+                        wdotr += w2 * r2
+                    s += laminar_viscosity(m[b], irho_a, irho[b], viscosity[0], wdotr, inv_r2e, dim)
+                if morris is not None:
+                    sm = morris_viscosity(m[b], irho_a, irho[b], morris[0], F, rsq, inv_r2e)
+                    f0 += sm * w0
+                    f1 += sm * w1
+                    f2 += sm * w2
+            if artvisc is not None:
+                s += artificial_viscosity(m[b], vdotr, inv_r2e, 2.0 * inv * r * re, h, artvisc[0], artvisc[1])
+            s *= F
+            if repulsion is not None:
+                s += boundary_force(r, inv_r, repulsion[0], repulsion[1])
+            f0 += s * r0
+            f1 += s * r1
+            f2 += s * r2
+            drho_a += continuity(vol[b], rho_a, vdotr, F)
         acc[a, 0] = f0
         if dim > 1:
             acc[a, 1] = f1
@@ -142,7 +194,7 @@ def _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22):
 DET_MIN = 1e-3   # det of the kernel moment matrix below which <grad rho> is set to 0 (1 on a full lattice)
 
 
-def density_gradient(nf, space, offsets, indices, x, rho, m, grad):
+def density_gradient(nf, space, nl, x, rho, m, grad):
     """Renormalised density gradient of the fluid rows, from fluid neighbours, into ``grad`` (nf, dim).
 
     <grad rho>_a = L_a sum_b (rho_b - rho_a) grad_a W_ab V_b with
@@ -150,33 +202,32 @@ def density_gradient(nf, space, offsets, indices, x, rho, m, grad):
     1996): exact for a linear field wherever L_a exists.  The moment matrix is the identity
     on a full lattice; where its determinant falls below DET_MIN (an isolated particle, a line
     of them) the gradient is set to 0 and that particle's diffusion reverts to Molteni &
-    Colagrossi's.  Units: rho (kg/m^3), grad (kg/m^4).
+    Colagrossi's.  ``nl`` split at nf (:func:`fluid_rates`).  Units: rho (kg/m^3), grad (kg/m^4).
     """
-    _density_gradient(nf, space.kid, space.h, space.support, offsets, indices, x, tuple(space.length.tolist()),
-                      tuple(space.periodic.tolist()), rho, m, grad)
+    irho, vol = np.empty(nf), np.empty(nf)
+    particle_factors(nf, rho, m, None, irho, vol, irho[:0])
+    _density_gradient(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, rho, vol, grad)
     return grad
 
 
-@njit(cache=True, parallel=True)
-def _density_gradient(nf, kid, h, support, offsets, indices, x, length, periodic, rho, m, grad):
-    dim = len(length)                          # a tuple: compile-time dim (see _rates)
+@njit(**PAIR_LOOP)
+def _density_gradient(nf, tag, h, offsets, split, indices, x, images, rho, vol, grad):
+    dim = len(images)                          # compile-time dim, kernel and box (see _rates)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
+    inv_h = 1.0 / h
     for a in prange(nf):
         xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
         rho_a = rho[a]
         # moment matrix M = sum_b r_ba (x) grad_a W_ab V_b (symmetric; padded with 1 beyond dim) and g
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         g0 = g1 = g2 = 0.0
-        for q in range(offsets[a], offsets[a + 1]):
+        for q in range(offsets[a], split[a]):   # fluid neighbours only
             b = indices[q]
-            if b >= nf:
-                continue
-            r0, r1, r2, rsq = pair_components(xa0, xa1, xa2, x, b, length, periodic)
-            F = gradient_factor(kid, c, h, rmax, np.sqrt(rsq), dim)
-            if F == 0.0:
-                continue
-            FV = F * m[b] / rho[b]                                  # grad_a W_ab V_b = FV r_ab
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+            r = np.sqrt(rsq)
+            inv_r = 1.0 / r if r > 0.0 else 0.0
+            FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]      # grad_a W_ab V_b = FV r_ab
             dr = (rho[b] - rho_a) * FV
             g0 += dr * r0
             g1 += dr * r1
@@ -238,8 +289,8 @@ def viscous_eigenvalue(scene, neighbours, x, rho, m, nf, terms, artificial=False
     for _ in range(iters):
         u[:nf] /= np.linalg.norm(u[:nf])
         if n > nf:
-            extrapolate_walls(nf, space, nl.offsets, nl.indices, x, u, rho, p, None, None, vg, pressure=False)
-        fluid_rates(nf, space, nl.offsets, nl.indices, x, u, vg, rho, p, m, visc, acc, drho)
+            extrapolate_walls(nf, space, nl, x, u, rho, p, None, None, vg, pressure=False)
+        fluid_rates(nf, space, nl, x, u, vg, rho, p, m, visc, acc, drho)
         lam = float(np.linalg.norm(acc))
         u[:nf] = acc
     return lam

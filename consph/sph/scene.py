@@ -22,15 +22,17 @@ import numpy as np
 from consph.errors import ParameterError, check_integer, check_range
 from consph.sph.kernels import Kernel, get_kernel
 from consph.sph.motion import Body, check_motion
-from consph.sph.neighbours import Box, build
+from consph.sph.neighbours import Box, build, images
 from consph.sph.particles import FLUID, MOVING_WALL, WALL, Particles, lattice, polyline_layers
 from consph.sph.terms import (TERMS, ArtificialViscosity, BodyForce, DensityDiffusion, FreeSurface,  # noqa: F401
                               Gravity, Shifting, Viscosity, WallRepulsion, Walls)
 
 
-PairSpace = namedtuple("PairSpace", ("kid", "h", "support", "lo", "length", "periodic"))
+PairSpace = namedtuple("PairSpace", ("kid", "h", "support", "lo", "length", "periodic", "tag", "images"))
 PairSpace.__doc__ = """What every pair loop needs besides the particles: kernel id, smoothing length h (m),
-support (units of h), and the domain's lower corner, lengths (m) and periodic flags (dim,)."""
+support (units of h), the domain's lower corner, lengths (m) and periodic flags (dim,); and the two as
+jitted loops take them, compiled in: the kernel's ``tag`` (consph.sph.kernels.Kernel.tag) and the box's
+``images`` (consph.sph.neighbours.images)."""
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,7 @@ class Scene:
     def pair_space(self):
         """The :data:`PairSpace` of the pair loops (kernel and domain)."""
         k, b = self.kernel, self.box
-        return PairSpace(k.kid, self.h, k.support, b.lo, b.length, b.periodic)
+        return PairSpace(k.kid, self.h, k.support, b.lo, b.length, b.periodic, k.tag, images(b))
 
     def ramped(self):
         """True when gravity is ramped in (the integrators then update the body force every step)."""

@@ -13,8 +13,8 @@ from consph.sph.particles import FLUID, WALL, lattice
 def test_boundary_force_is_a_repulsion_inside_r0_only():
     """Zero at and beyond r0, positive (repulsive along r_ab) inside, growing as (r0 / r)^12 / r^2."""
     D, r0 = 2.0, 0.1
-    assert boundary_force(r0, D, r0) == 0.0 and boundary_force(1.5 * r0, D, r0) == 0.0
-    f = [boundary_force(q * r0, D, r0) for q in (0.95, 0.8, 0.5)]
+    assert boundary_force(r0, 1 / r0, D, r0) == 0.0 and boundary_force(1.5 * r0, 1 / (1.5 * r0), D, r0) == 0.0
+    f = [boundary_force(q * r0, 1 / (q * r0), D, r0) for q in (0.95, 0.8, 0.5)]
     assert 0.0 < f[0] < f[1] < f[2]
     assert f[2] == pytest.approx(D * (2.0 ** 12 - 2.0 ** 4) / (0.5 * r0) ** 2)
 
@@ -63,4 +63,4 @@ def test_the_term_needs_walls_and_checks_its_parameters():
     with pytest.raises(ParameterError, match="WallRepulsion"):
         b.build(box=([0, 0], [1, 1]), periodic=(True, True), terms=[sc.WallRepulsion(1.0, 0.1)], h_factor=1.3,
                 kernel="cubic_spline", u_ref=1.0)
-    assert np.isfinite(boundary_force(1e-3, 1.0, 0.1))
+    assert np.isfinite(boundary_force(1e-3, 1e3, 1.0, 0.1))

@@ -8,7 +8,7 @@ from consph.sph import scene as sc
 from consph.cases import CASES
 from consph.schemes.diagnostics import kinetic_energy, momentum
 from consph.sph.kernels import KERNELS
-from consph.sph.neighbours import Box, build
+from consph.sph.neighbours import Box, build, images
 from consph.sph.particles import lattice
 from consph.errors import ParameterError
 from consph.sph.rates import fluid_rates
@@ -102,9 +102,9 @@ def test_viscous_operator_is_nu_laplacian(dim, form):
     acc, drho = np.zeros((1, dim)), np.zeros(1)
     mu = np.array([1.0])              # with m = rho = 1: nu = 1
     monaghan, morris = (mu, None) if form == "monaghan" else (None, mu)
-    space = PairSpace(k.kid, h, k.support, box.lo, box.length, box.periodic)
+    space = PairSpace(k.kid, h, k.support, box.lo, box.length, box.periodic, k.tag, images(box))
     terms = RatesTerms(**dict(dict.fromkeys(RatesTerms._fields), viscosity=monaghan, morris=morris, rho0=1.0))
-    fluid_rates(1, space, nl.offsets, nl.indices, x, v, v, np.ones(n), np.zeros(n), np.ones(n), terms, acc, drho)
+    fluid_rates(1, space, nl, x, v, v, np.ones(n), np.zeros(n), np.ones(n), terms, acc, drho)
     assert abs(acc[0, 0] / 2.0 - 1.0) < 0.05
     assert np.all(np.abs(acc[0, 1:]) < 1e-12)
 
@@ -267,7 +267,7 @@ def test_renormalised_density_gradient_of_a_linear_field_is_exact(rng, dim):
     sim.rho[:nf] = 1000.0 + sim.x[:nf] @ G
     nl = sim.neighbours.update(sim.x)
     grad = np.zeros((nf, dim))
-    density_gradient(nf, s.pair_space(), nl.offsets, nl.indices, sim.x, sim.rho, sim.m, grad)
+    density_gradient(nf, s.pair_space(), nl, sim.x, sim.rho, sim.m, grad)
     assert np.max(np.abs(grad - G)) < 1e-9 * np.abs(G).max()
 
 

@@ -115,7 +115,8 @@ class Constrained(Scheme):
         # constraint rows: the fluid, and with unilateral constraints the walls too (see module docstring)
         self.nc = nc = self.constraint_rows(pa.n, nf)
         # rows beyond the constraint rows sum over fluid neighbours only: no wall-wall pairs listed for them
-        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nc)
+        self.neighbours = VerletList(scene.box, scene.support, params.skin * scene.support, partial_from=nc,
+                                     split_at=nf)
         nl = self.neighbours.update(self.x)
         self.rho0 = reference_density(scene, nl, self.m)
         self.rho = np.full(pa.n, self.rho0)
@@ -170,7 +171,7 @@ class Constrained(Scheme):
         constraint is active (sigma_w >= 0); else 0."""
         nf = self.nf
         p = self.p.copy()
-        wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, p, self.terms.body,
+        wall_pressure(nf, self.space, nl, self.x, self.v, self.rho, p, self.terms.body,
                       self.wall_acc)
         sig = self.rho[nf:self.nc] / self.rho0 - 1.0
         self.lam[nf:self.nc] = np.where(sig >= -1e-12, self.lam_of_p(np.maximum(p[nf:], 0.0), slice(nf, self.nc)), 0.0)
@@ -179,9 +180,9 @@ class Constrained(Scheme):
         """RATES at the current state with the constraint force of the current lam, into f."""
         nl = self.neighbour_lists()
         if self.walls:
-            extrapolate_walls(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p, None, None,
+            extrapolate_walls(self.nf, self.space, nl, self.x, self.v, self.rho, self.p, None, None,
                               self.vg, pressure=False)
-        fluid_rates(self.nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.vg, self.rho, self.p, self.m,
+        fluid_rates(self.nf, self.space, nl, self.x, self.v, self.vg, self.rho, self.p, self.m,
                     self.terms, f, self._drho)
 
     # ------------------------------------------------------------------ time step
@@ -209,7 +210,7 @@ class Constrained(Scheme):
         self.p[:self.nc] = self.p_of_lam(self.lam[:self.nc], slice(0, self.nc))
         if self.walls and self.nc == nf:
             nl = self.neighbours.update(self.x)
-            wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, self.p, self.terms.body,
+            wall_pressure(nf, self.space, nl, self.x, self.v, self.rho, self.p, self.terms.body,
                           self.wall_acc)
         return self.p
 

@@ -93,7 +93,7 @@ class Spook(Constrained):
         nf = self.nf
         p = self.p
         p[:nf] = self.p_of_lam(self.lam[:nf], slice(0, nf))
-        wall_pressure(nf, self.space, nl.offsets, nl.indices, self.x, self.v, self.rho, p, self.terms.body,
+        wall_pressure(nf, self.space, nl, self.x, self.v, self.rho, p, self.terms.body,
                       self.wall_acc)
         # the wall density of that pressure by the compliance's EOS, p = rho0 c_eq^2 sigma (as WCSPH's walls, Adami Eq. 28)
         pw = np.maximum(p[nf:], 0.0)
