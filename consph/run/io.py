@@ -8,8 +8,18 @@ import sys
 import numpy as np
 
 
+def cpu_target():
+    """The CPU numba compiles for: its name and the vector features that set the pair loops' lane width,
+    hence their bits (consph.sph.loops): a bit-for-bit comparison holds only between equal targets."""
+    import llvmlite.binding as llvm
+    feats = set(llvm.get_host_cpu_features().flatten().split(","))
+    vector = [f[1:] for f in ("+sse4.2", "+avx", "+avx2", "+fma", "+avx512f", "+neon", "+sve") if f in feats]
+    return {"name": llvm.get_host_cpu_name(), "vector_features": vector,
+            "numba_cpu_name": os.environ.get("NUMBA_CPU_NAME")}
+
+
 def provenance():
-    """Versions, git commit (when known) and thread count of this process."""
+    """Versions, git commit (when known), thread count and CPU target (:func:`cpu_target`) of this process."""
     import numba
     import scipy
     from consph import __version__
@@ -27,7 +37,8 @@ def provenance():
         pass
     return {"consph": __version__, "git_commit": commit, "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__, "osqp": osqp_v,
-            "threads": numba.get_num_threads(), "platform": platform.platform(), "argv": sys.argv}
+            "threads": numba.get_num_threads(), "cpu_target": cpu_target(), "platform": platform.platform(),
+            "argv": sys.argv}
 
 
 def _jsonable(o):
