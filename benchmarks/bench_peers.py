@@ -17,6 +17,10 @@ Each repeat runs every code once (A, B, C, A, B, C), one thread unless ``--threa
 min and median per code and end time, and our ratio to each peer (median over median).
 
     python benchmarks/bench_peers.py [--peers /tmp/peers] [--t-end 0.1,0.3] [--repeats 2] [--threads 1]
+                                     [--base REF] [--no-molteni]
+
+``--base REF``: our WCSPH at commit REF too (a git worktree, run as tools/bitcompare.py runs a tree), in the
+same alternation: before and after a change, beside the peers.
 
 ``--ratios``: instead, the incompressible / WCSPH whole-run wall-time ratio within each code (issue 15),
 alternating, ``--repeats`` times: consph's constrained scheme (formulations projection and spook) over its
@@ -44,12 +48,20 @@ def env_threads(n):
     return dict(os.environ, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
 
 
-def consph(t_end, threads, work, extra=()):
+def consph(t_end, threads, work, extra=(), tree=None):
+    """Our rate; ``tree``: another checkout (a worktree of --base) run through tools/bitcompare.py's launcher."""
     out = Path(work) / "consph"
     shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, "-m", "consph.run.cli", "run", "dam-break", "--scheme", "wcsph", "--resolution", "133",
-           "--t-end", str(t_end), "--out", str(out), "--quiet", *extra]
-    subprocess.run(cmd, check=True, env=env_threads(threads), capture_output=True)
+    args = ["run", "dam-break", "--scheme", "wcsph", "--resolution", "133", "--t-end", str(t_end), "--out", str(out),
+            "--quiet", *extra]
+    env = env_threads(threads)
+    if tree is None:
+        cmd = [sys.executable, "-m", "consph.run.cli", *args]
+    else:
+        import bitcompare as bc
+        cmd = [sys.executable, "-c", bc.LAUNCHER, *args]
+        env.update(PYTHONPATH=str(tree), BITCOMPARE_TREE=str(tree))
+    subprocess.run(cmd, check=True, env=env, capture_output=True, cwd=str(tree) if tree else None)
     m = json.loads((out / "metrics.json").read_text())
     return m["n_fluid"] * m["n_steps"] / m["stepping_time_s"]
 
@@ -180,10 +192,20 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--ratios", action="store_true", help="the incompressible / WCSPH whole-run wall-time ratio of "
                     "each code instead of the WCSPH rates")
+    ap.add_argument("--base", default=None, help="also run our WCSPH (Antuono) at this commit (a git worktree)")
+    ap.add_argument("--no-molteni", action="store_true", help="leave out our Molteni run")
     a = ap.parse_args(argv)
     py = Path(a.peers) / "venv" / "bin" / "python"
-    codes = {"consph WCSPH (Antuono)": lambda t, w: consph(t, a.threads, w),
-             "consph WCSPH (Molteni)": lambda t, w: consph(t, a.threads, w, ("--set", "diffusion=molteni"))}
+    codes = {"consph WCSPH (Antuono)": lambda t, w: consph(t, a.threads, w)}
+    if not a.no_molteni:
+        codes["consph WCSPH (Molteni)"] = lambda t, w: consph(t, a.threads, w, ("--set", "diffusion=molteni"))
+    made = []
+    if a.base:
+        sys.path.insert(0, str(HERE.parent / "tools"))
+        import bitcompare as bc
+        base_tree = Path(tempfile.mkdtemp(prefix="peers-base-")) / "tree"
+        bc.make_worktree(a.base, base_tree, made)
+        codes = {f"consph base {a.base} (Antuono)": lambda t, w: consph(t, a.threads, w, tree=base_tree), **codes}
     if py.exists() and subprocess.run([str(py), "-c", "import pysph"], capture_output=True).returncode == 0:
         codes["PySPH WCSPH"] = lambda t, w: pysph(a.peers, t, a.threads, w)
     else:
@@ -213,6 +235,8 @@ def main(argv=None):
             print()
     finally:
         shutil.rmtree(work, ignore_errors=True)
+        if made:
+            bc.remove_worktrees(made)
 
 
 if __name__ == "__main__":
