@@ -16,60 +16,63 @@ References
 import numpy as np
 from numba import njit, prange
 
-from consph.sph.kernels import w_q
-from consph.sph.neighbours import pair_components
+from consph.sph.kernels import kernel_id, w_q
+from consph.sph.loops import PAIR_LOOP
+from consph.sph.neighbours import pair_delta
 
 
 def mls_linear(n, kernel, h, dim, nl, field, sample, out):
     """out[a] (n,) = the linear-MLS value at rows a < n of ``field`` (N,) sampled where ``sample`` (N,) bool,
     over the lists ``nl`` (consph.sph.neighbours); every row a < n must sample itself or a neighbour."""
-    _mls_linear(n, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), field, sample, out)
+    x, im = nl.geometry()
+    assert len(im) == dim
+    field = np.ascontiguousarray(field, dtype=np.float64)
+    sample = np.asarray(sample, dtype=np.bool_)
+    ws = sample.astype(np.float64)                 # the sample as a weight 0 / 1 (times a finite W only)
+    pf = np.where(sample, field, 0.0)              # the field where sampled, 0 elsewhere (no inf/nan enters a sum)
+    _mls_linear(n, kernel.tag, h, nl.offsets, nl.indices, x, im, field, ws, pf, out)
 
 
-@njit(cache=True, parallel=True)
-def _mls_linear(nf, kid, h, support, dim, offsets, indices, x, length, periodic, p, sample, out):
-    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with sample[b], (nf,).
+@njit(**PAIR_LOOP)
+def _mls_linear(nf, tag, h, offsets, indices, x, images, p, ws, pf, out):
+    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with ws[b] = 1, (nf,).
     A parallel gather (row a writes only out[a] and its own scratch): the same bits on any thread count.
-    ``length`` and ``periodic`` as tuples (NeighbourList.geometry): the fit's size is a compile-time constant."""
-    nb = len(length) + 1
+    ``images`` a tuple (NeighbourList.geometry): the fit's size is a compile-time constant."""
+    nb = len(images) + 1
     Ms = np.empty((nf, nb, nb))
     rhss = np.empty((nf, nb))
     for a in prange(nf):
-        out[a] = _fit_row(a, kid, h, support, dim, offsets, indices, x, length, periodic, p, sample, Ms[a], rhss[a])
+        out[a] = _fit_row(a, tag, h, offsets, indices, x, images, p, ws, pf, Ms[a], rhss[a])
 
 
 @njit(cache=True, inline="always")
-def _fit_row(a, kid, h, support, dim, offsets, indices, x, length, periodic, p, sample, M, rhs):
+def _fit_row(a, tag, h, offsets, indices, x, images, p, ws, pf, M, rhs):
     """c0 of row a's fit (M (nb, nb) and rhs (nb,): the row's scratch for the elimination).
 
     The moments M_rc = sum_b W phi_r phi_c (phi = (1, (r_b - r_a) / h)) and rhs_r = sum_b W phi_r p_b are
-    summed in registers, each as (W phi_r) phi_c, both triangles (the two products round differently)."""
-    nd = len(length)
+    summed in registers, each as (W phi_r) phi_c, both triangles (the two products round differently); the
+    particle itself (phi = (1, 0)) first, then one straight loop over the neighbours, W = 0 beyond the support
+    and where b does not sample (the weight ws[b], 0 or 1, times the
+    finite shape)."""
+    nd = len(images)
     nb = nd + 1
-    rmax = support * h
+    kid = kernel_id(tag)
+    inv_h = 1.0 / h
     xa0 = x[a, 0]
     xa1 = x[a, 1] if nd > 1 else 0.0
     xa2 = x[a, 2] if nd > 2 else 0.0
-    m00 = m01 = m02 = m03 = 0.0
+    W0 = w_q(kid, 0.0, nd) * ws[a]
+    m00 = W0
+    b0 = W0 * pf[a]
+    m01 = m02 = m03 = 0.0
     m11 = m12 = m13 = m21 = m22 = m23 = m31 = m32 = m33 = 0.0
-    b0 = b1 = b2 = b3 = 0.0
-    for q in range(offsets[a], offsets[a + 1] + 1):
-        f1 = f2 = f3 = 0.0
-        if q == offsets[a + 1]:             # the particle itself: phi = (1, 0)
-            b = np.int64(a)                 # (a prange index is unsigned: unify as int64)
-            wr = 0.0
-        else:
-            b = np.int64(indices[q])
-            r0, r1, r2, rsq = pair_components(xa0, xa1, xa2, x, b, length, periodic)
-            wr = np.sqrt(rsq)
-            if b != a:
-                f1 = -r0 / h                 # (r_b - r_a) / h
-                f2 = -r1 / h
-                f3 = -r2 / h
-        if not sample[b] or wr >= rmax:
-            continue
-        W = w_q(kid, wr / h, dim)
-        pb = p[b]
+    b1 = b2 = b3 = 0.0
+    for q in range(offsets[a], offsets[a + 1]):
+        b = indices[q]
+        r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+        W = w_q(kid, np.sqrt(rsq) * inv_h, nd) * ws[b]          # 0 beyond the support and where b does not sample
+        pb = pf[b]
+        f1 = -r0 * inv_h                                        # (r_b - r_a) / h
         w1 = W * f1
         b0 += W * pb
         b1 += w1 * pb
@@ -77,6 +80,7 @@ def _fit_row(a, kid, h, support, dim, offsets, indices, x, length, periodic, p, 
         m01 += w1
         m11 += w1 * f1
         if nd > 1:
+            f2 = -r1 * inv_h
             w2 = W * f2
             b2 += w2 * pb
             m02 += w2
@@ -84,6 +88,7 @@ def _fit_row(a, kid, h, support, dim, offsets, indices, x, length, periodic, p, 
             m21 += w2 * f1
             m22 += w2 * f2
         if nd > 2:
+            f3 = -r2 * inv_h
             w3 = W * f3
             b3 += w3 * pb
             m03 += w3

@@ -41,13 +41,15 @@ class NeighbourList:
 
     ``rij`` and ``dist`` are refreshed lazily: :class:`VerletList` marks them stale
     with the positions they must follow, and the first access recomputes them.  A
-    loop that computes pair vectors from positions itself (:func:`pair_vector`, as
+    loop that computes pair vectors from positions itself (:func:`pair_delta`, as
     RATES does) never pays for the refresh.
     """
 
-    def __init__(self, offsets, indices, cutoff, dim, split=None):
+    def __init__(self, offsets, indices, cutoff, dim, split=None, split_at=None):
         self.offsets, self.indices, self.cutoff, self.dim = offsets, indices, cutoff, dim
         self.split = offsets[1:].copy() if split is None else split   # (N,) each row's first column >= split_at
+        # the column index ``split`` is at: N for the rows' ends (no split), None where not known
+        self.split_at = offsets.size - 1 if split is None else split_at
         self._rij = self._dist = None          # allocated on first access: the schemes' loops never read them
         self._stale = None
         self._follows = None                   # (x, box): the positions the lists were last given
@@ -57,6 +59,22 @@ class NeighbourList:
         to compute r_ij itself with :func:`pair_delta`."""
         x, box = self._follows
         return x, images(box)
+
+    def split_lists(self, n_s):
+        """These lists with ``split`` at n_s (each row's columns below n_s, then the others): the lists themselves
+        where they are (built with ``split_at`` = n_s, or unsplit with n_s >= N), else a copy partitioned at n_s
+        (a stable partition, following the same positions): what a loop over the two ranges needs."""
+        n = self.offsets.size - 1
+        n_s = min(int(n_s), n)
+        if self.split_at == n_s:
+            return self
+        split = np.empty(n, dtype=np.int64)
+        out = np.empty_like(self.indices)
+        _partition(self.offsets, self.indices, n_s, out, split)
+        nl = NeighbourList(self.offsets, out, self.cutoff, self.dim, split, n_s)
+        if self._follows is not None:
+            nl.mark_stale(*self._follows)
+        return nl
 
     @property
     def nnz(self):
@@ -243,36 +261,6 @@ def _gather(x, order, xs):
             xs[s, a] = x[order[s], a]
 
 
-@njit(cache=True, inline="always")
-def pair_components(xa0, xa1, xa2, x, b, length, periodic):
-    """(r0, r1, r2, |r|^2) of r = x_a - x_b (minimum image) for row a's coordinates ``xa0 .. xa2`` (0 beyond
-    dim) and row ``b`` of ``x``; components beyond dim are 0.  The same bits as :func:`pair_vector`; with
-    tuples for ``length`` and ``periodic`` dim is a compile-time constant (the loops keep r in registers)."""
-    dim = len(length)
-    r0 = minimum_image(xa0 - x[b, 0], length, periodic, 0)
-    rsq = r0 * r0
-    r1 = r2 = 0.0
-    if dim > 1:
-        r1 = minimum_image(xa1 - x[b, 1], length, periodic, 1)
-        rsq += r1 * r1
-    if dim > 2:
-        r2 = minimum_image(xa2 - x[b, 2], length, periodic, 2)
-        rsq += r2 * r2
-    return r0, r1, r2, rsq
-
-
-@njit(cache=True, inline="always")
-def pair_vector(x, a, b, length, periodic, out):
-    """out = x_a - x_b (minimum image); returns |out|.  The same bits as ``rij`` of the lists.  With
-    ``length`` and ``periodic`` as tuples the loop over the dim axes unrolls at compile time."""
-    r2 = 0.0
-    for d in range(len(length)):
-        e = minimum_image(x[a, d] - x[b, d], length, periodic, d)
-        out[d] = e
-        r2 += e * e
-    return np.sqrt(r2)
-
-
 @njit(cache=True, parallel=True)
 def _pairs(x, xs, images, cutoff2, cell_of, start, order, adj, n0, fill, counts, offsets, indices):
     """Row i's neighbours within the cutoff, from its own and the adjacent cells (rows i >= n0: only
@@ -414,12 +402,14 @@ def build(x, box, cutoff, cell_size=None, partial_from=None, hint=None, split_at
         _pairs(x, xs, im, c2, cell_of, start, order, adj, n0, True, counts, offsets, indices)
     if split_at is None:
         split = offsets[1:].copy()
+        split_at = n
     else:
+        split_at = int(check_range("split_at", split_at, 0, n))
         split = np.empty(n, dtype=np.int64)
         out = np.empty_like(indices)
-        _partition(offsets, indices, int(check_range("split_at", split_at, 0, n)), out, split)
+        _partition(offsets, indices, split_at, out, split)
         indices = out
-    nl = NeighbourList(offsets, indices, cutoff, x.shape[1], split)
+    nl = NeighbourList(offsets, indices, cutoff, x.shape[1], split, split_at)
     nl.mark_stale(x.copy(), box)          # rij, dist computed on first access (RATES never needs them)
     return nl
 

@@ -67,7 +67,7 @@ def test_jacobian_matches_central_differences(rng):
     lam = rng.standard_normal(nf)
     u = rng.standard_normal((nf, dim))
     a, bv = np.empty((nf, dim)), np.empty(nf)
-    args = (nf, s.kernel.kid, s.h, s.kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), m, rho0)
+    args = (nf, s.kernel, s.h, nl, m, rho0)
     jt_lam(*args, lam, a)
     j_u(*args, u, bv)
     assert np.allclose(a.ravel(), J.T @ lam, rtol=0, atol=1e-10 * np.abs(J).max())
@@ -104,7 +104,7 @@ def test_operator_pass_gives_j_u_bit_for_bit(rng):
     J = jacobian(nf, s.kernel, s.h, nl, m, rho0, dim)
     for u in (rng.standard_normal((nf, dim)), rng.standard_normal((n, dim))):
         ref = np.empty(nf)
-        j_u(nf, s.kernel.kid, s.h, s.kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), m, rho0, u, ref)
+        j_u(nf, s.kernel, s.h, nl, m, rho0, u, ref)
         fused = np.full(nf, np.nan)
         Operator(nf, s.kernel, s.h, dim, nl, m, rho0, 0.37, False, eps_rel=0.0, ju=(u, fused))
         assert np.array_equal(fused, ref)
@@ -198,8 +198,7 @@ def _compressive(velocity, eps=1e-3):
     sim.v[:, 0] = -eps * k * np.sin(k * x[0]) * np.cos(k * x[1])
     sim.v[:, 1] = -eps * k * np.cos(k * x[0]) * np.sin(k * x[1])
     nl = sim.neighbours.update(sim.x)
-    args = lambda nl: (sim.nf, s.kernel.kid, s.h, s.kernel.support, 2, nl.offsets, nl.indices, *nl.geometry(),
-                       sim.m, sim.rho0)
+    args = lambda nl: (sim.nf, s.kernel, s.h, nl, sim.m, sim.rho0)
     jv0 = np.empty(sim.nf)
     j_u(*args(nl), sim.v, jv0)
     sim.step(sim.stable_dt())
@@ -386,8 +385,7 @@ def test_unilateral_velocity_projection_meets_its_drift_constraint():
         nl = sim.neighbours.update(sim.x)
         sigma = sim.rho[:sim.nc] / sim.rho0 - 1.0            # at the final positions
         jv = np.empty(sim.nc)
-        j_u(sim.nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), sim.m,
-            sim.rho0, sim.v, jv)
+        j_u(sim.nc, s.kernel, s.h, nl, sim.m, sim.rho0, sim.v, jv)
         c = np.minimum(sigma, 0.0) + sp.drift_gain * np.maximum(sigma - band * tol, 0.0)
         assert np.max(0.5 * dt * jv + 0.5 * c) <= 1.05 * sp.vel_fraction * tol
         in_band += np.count_nonzero(sigma > band * tol)

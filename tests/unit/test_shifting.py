@@ -91,8 +91,7 @@ def test_constrained_shifting_stage_keeps_the_constraints(rng):
         sig = density(sim.nf, s.kernel, s.h, nl, sim.m, s.dim) / sim.rho0 - 1.0
         assert np.abs(sig - sig.mean()).max() <= 1e-6
         jv = np.empty(sim.nf)
-        j_u(sim.nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), sim.m,
-            sim.rho0, sim.v, jv)
+        j_u(sim.nf, s.kernel, s.h, nl, sim.m, sim.rho0, sim.v, jv)
         assert np.abs(jv - jv.mean()).max() * sim.params.dt <= 1e-6
         out[name] = (sim.x.copy(), _nn(s, sim.x))
     assert not np.array_equal(out["plain"][0], out["shift"][0])
@@ -119,8 +118,7 @@ def test_mean_mode_of_periodic_constraints_is_the_shifting_direction(rng):
         nf, m, rho0 = x.shape[0], s.particles.m, s.rho0
         nl = build(x, s.box, s.support)
         g = np.empty_like(x)
-        jt_lam(nf, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), m, rho0,
-               np.ones(nf), g)
+        jt_lam(nf, s.kernel, s.h, nl, m, rho0, np.ones(nf), g)
         # brute force grad C_a = sum_b V_b grad_a W_ab, minimum image
         d = x[:, None, :] - x[None, :, :]
         d -= s.box.length * np.round(d / s.box.length)

@@ -30,7 +30,12 @@ for the pairs within the support once per operator, and :func:`minv_jt_pairs`,
 2.2 times faster: docs/decisions.md, 'Pair gradients').
 
 All loops gather (each thread writes only its own rows), so 1 and 2 threads give
-identical bits.
+identical bits.  The pair passes take the kernel and the box compiled in (``Kernel.tag``, the
+lists' :func:`consph.sph.neighbours.images`) and are compiled with
+:data:`consph.sph.loops.PAIR_LOOP`: their sums over a row run in vector lanes, branch-free (the
+kernel is 0 beyond the support; the pairs counted or stored within it, 0 < r < support h, are an
+integer select, :func:`_within`).  The stores of the Jacobian and of the pair gradients stay
+scalar (a compacting store per pair); every other loop vectorises.
 
 References
 ----------
@@ -43,30 +48,42 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
-from consph.sph.kernels import gradient_factor, norm, w_q
-from consph.sph.neighbours import pair_components, pair_vector
+from consph.sph.kernels import gradient_factor, kernel_id, norm, w_q
+from consph.sph.loops import PAIR_LOOP
+from consph.sph.neighbours import pair_delta
+
+_ALL = 2 ** 62          # ``held`` of none: every pair kept
+_NO_COUNTS = np.empty(0, dtype=np.int64)
 
 
-@njit(cache=True, parallel=True)
-def _density(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, out, counts, held):
+@njit(cache=True, inline="always")
+def _within(r, rmax):
+    """Whether a pair at distance ``r`` is one of the stored pairs within the support, 0 < r < rmax: the one
+    rule of every count and every store (the summation density's counts, the Jacobian, the pair gradients)."""
+    return (r > 0.0) & (r < rmax)
+
+
+@njit(**PAIR_LOOP)
+def _density(nr, tag, h, rmax, offsets, indices, x, images, m, out, counts, held):
+    """out[j] = sum_k m_k W_jk (self term included), rows j < nr, every column; with ``counts`` not empty also
+    the row's number of pairs within the support (:func:`_within`), rows j >= held counting no columns k >= held
+    (:func:`pair_gradients`' rule), as an integer select: the lists need no split."""
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h)
+    inv_h = 1.0 / h
     w0 = w_q(kid, 0.0, dim)
-    rmax = support * h
-    nd = len(length)
     count = counts.size > 0
-    for j in prange(nf):
-        xa0 = x[j, 0]
-        xa1 = x[j, 1] if nd > 1 else 0.0
-        xa2 = x[j, 2] if nd > 2 else 0.0
+    for j in prange(nr):
+        xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
+        limit = held if j >= held else _ALL
         s = m[j] * w0
         cnt = 0
-        wall_row = j >= held                       # counts no columns k >= held (pair_gradients' rule)
         for q in range(offsets[j], offsets[j + 1]):
             k = indices[q]
-            r = np.sqrt(pair_components(xa0, xa1, xa2, x, k, length, periodic)[3])
-            if r < rmax:
-                s += m[k] * w_q(kid, r / h, dim)
-                cnt += r > 0.0 and not (wall_row and k >= held)
+            r = np.sqrt(pair_delta(xa0, xa1, xa2, x, k, images)[3])
+            s += m[k] * w_q(kid, r * inv_h, dim)                  # 0 beyond the support
+            cnt += _within(r, rmax) & (k < limit)
         out[j] = c * s
         if count:
             counts[j] = cnt
@@ -77,13 +94,11 @@ def density(nf, kernel, h, nl, m, dim, out=None, counts=None, held=None):
     also each row's number of pairs with 0 < r < support (what :func:`pair_gradients` stores for the same
     positions and the same ``held``: given to it, it skips its counting pass)."""
     out = np.empty(nf) if out is None else out
-    _density(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), m, out,
+    x, im = nl.geometry()
+    assert len(im) == dim
+    _density(nf, kernel.tag, h, kernel.support * h, nl.offsets, nl.indices, x, im, m, out,
              _NO_COUNTS if counts is None else counts, _ALL if held is None else int(held))
     return out
-
-
-_NO_COUNTS = np.empty(0, dtype=np.int64)
-_ALL = 2 ** 62          # ``held`` of none: every pair kept
 
 
 def reference_density(scene, nl, m, full_rel=1e-3):
@@ -117,66 +132,86 @@ def reference_density(scene, nl, m, full_rel=1e-3):
     return rho_best if abs(rho_best - full) <= full_rel * full else full
 
 
-@njit(cache=True, parallel=True)
-def _self_grad(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, g):
-    """g[j] = grad_j sigma_j = (1/rho0) sum_k m_k F_jk r_jk, (nf, dim)."""
+@njit(**PAIR_LOOP)
+def _self_grad(nr, tag, h, offsets, indices, x, images, m, rho0, g):
+    """g[j] = grad_j sigma_j = (1/rho0) sum_k m_k F_jk r_jk, (nr, dim), every column."""
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
-    scratch = np.empty((nf, dim))
-    for j in prange(nf):
-        rq = scratch[j]
-        for d in range(dim):
-            g[j, d] = 0.0
+    inv_h = 1.0 / h
+    irho0 = 1.0 / rho0
+    for j in prange(nr):
+        xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
+        s0 = s1 = s2 = 0.0
         for q in range(offsets[j], offsets[j + 1]):
-            F = gradient_factor(kid, c, h, rmax, pair_vector(x, j, indices[q], length, periodic, rq), dim)
-            if F == 0.0:
-                continue
-            s = m[indices[q]] * F / rho0
-            for d in range(dim):
-                g[j, d] += s * rq[d]
+            k = indices[q]
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, k, images)
+            r = np.sqrt(rsq)
+            inv_r = 1.0 / r if r > 0.0 else 0.0
+            mF = m[k] * gradient_factor(kid, c, inv_h, r, inv_r, dim)
+            s0 += mF * r0
+            if dim > 1:
+                s1 += mF * r1
+            if dim > 2:
+                s2 += mF * r2
+        g[j, 0] = s0 * irho0
+        if dim > 1:
+            g[j, 1] = s1 * irho0
+        if dim > 2:
+            g[j, 2] = s2 * irho0
 
 
-@njit(cache=True, parallel=True)
-def _jac_count(nc, nf, h, support, offsets, indices, x, length, periodic, dim, counts):
-    rmax = support * h
-    scratch = np.empty((nc, dim))
-    for j in prange(nc):
-        cnt = 1 if j < nf else 0
-        for q in range(offsets[j], offsets[j + 1]):
-            if indices[q] < nf:
-                r = pair_vector(x, j, indices[q], length, periodic, scratch[j])
-                if r < rmax and r > 0.0:
-                    cnt += 1
-        counts[j] = cnt * dim
-
-
-@njit(cache=True, parallel=True)
-def _jac_fill(nc, nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, g, jptr, jcol, jval):
-    """Row j of J: grad_j sigma_j (moving j, from ``g``) then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid i."""
+@njit(**PAIR_LOOP)
+def _jac_scan(nc, nf, tag, h, rmax, offsets, split, indices, x, images, fluid_first, m, rho0, g, fill, counts,
+              jptr, jcol, jval, found):
+    """The Jacobian's rows j < nc: with ``fill`` False their entry numbers into ``counts`` (dim per moving j and
+    per fluid column within the support), with ``fill`` True row j of J from ``jptr[j]`` on: grad_j sigma_j
+    (moving j, from ``g``), then grad_i sigma_j = -(m_i/rho0) F_ji r_ji per fluid column i (:func:`_within`),
+    the entries written into ``found[j]`` (the wrapper checks them against the counts).  One function for both
+    passes (one compilation, one rule).  ``fluid_first``: the lists are split at nf, so a row's fluid columns
+    are offsets[j] .. split[j]; else the whole row, the columns i >= nf left out by an index test."""
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
-    scratch = np.empty((nc, dim))
+    inv_h = 1.0 / h
+    irho0 = 1.0 / rho0
     for j in prange(nc):
-        rq = scratch[j]
+        xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
+        qend = split[j] if fluid_first else offsets[j + 1]
+        if not fill:
+            cnt = 1 if j < nf else 0
+            for q in range(offsets[j], qend):
+                k = indices[q]
+                r = np.sqrt(pair_delta(xa0, xa1, xa2, x, k, images)[3])
+                cnt += _within(r, rmax) & (k < nf)
+            counts[j] = cnt * dim
+            continue
         p = jptr[j]
+        pend = jptr[j + 1]
         if j < nf:
             for d in range(dim):
-                jcol[p] = j * dim + d
-                jval[p] = g[j, d]
+                if p < pend:
+                    jcol[p] = j * dim + d
+                    jval[p] = g[j, d]
                 p += 1
-        for q in range(offsets[j], offsets[j + 1]):
+        for q in range(offsets[j], qend):
+            # written at p, p moved on past the pairs kept (as :func:`_pair_scan`'s fill: no data-dependent branch)
             i = indices[q]
-            if i >= nf:
-                continue
-            r = pair_vector(x, j, i, length, periodic, rq)
-            if r >= rmax or r == 0.0:                      # the pairs _jac_count counted
-                continue
-            F = gradient_factor(kid, c, h, rmax, r, dim)
-            s = -m[i] * F / rho0                     # grad_i W_ij = F r_ij = -F r_ji
-            for d in range(dim):
-                jcol[p] = i * dim + d
-                jval[p] = s * rq[d]
-                p += 1
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, i, images)
+            r = np.sqrt(rsq)
+            inv_r = 1.0 / r if r > 0.0 else 0.0
+            s = -m[i] * gradient_factor(kid, c, inv_h, r, inv_r, dim) * irho0   # grad_i W_ij = -F r_ji
+            if p + dim <= pend:
+                jcol[p] = i * dim
+                jval[p] = s * r0
+                if dim > 1:
+                    jcol[p + 1] = i * dim + 1
+                    jval[p + 1] = s * r1
+                if dim > 2:
+                    jcol[p + 2] = i * dim + 2
+                    jval[p + 2] = s * r2
+            p += dim * (_within(r, rmax) & (i < nf))
+        found[j] = p - jptr[j]
 
 
 def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
@@ -186,168 +221,182 @@ def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
     columns: the moving (fluid) coordinates.
     """
     nc = nf if nc is None else nc
+    x, im = nl.geometry()
+    assert len(im) == dim
+    args = (nc, nf, kernel.tag, h, kernel.support * h, nl.offsets, nl.split, nl.indices, x, im, nl.split_at == nf,
+            m, rho0)
     counts = np.empty(nc, dtype=np.int64)
-    geo = nl.geometry()
-    _jac_count(nc, nf, h, kernel.support, nl.offsets, nl.indices, *geo, dim, counts)
+    found = np.empty(nc, dtype=np.int64)
+    g = np.empty((nf, dim))
+    _jac_scan(*args, g, False, counts, counts, np.empty(0, np.int64), np.empty(0), found)
     jptr = np.zeros(nc + 1, dtype=np.int64)
     np.cumsum(counts, out=jptr[1:])
     nnz = int(jptr[-1])
     jcol = np.empty(nnz, dtype=np.int64)
     jval = np.empty(nnz)
-    g = np.empty((nf, dim))
-    _self_grad(nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *geo, m, rho0, g)
-    _jac_fill(nc, nf, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *geo, m, rho0, g,
-              jptr, jcol, jval)
+    _self_grad(nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, g)
+    _jac_scan(*args, g, True, counts, jptr, jcol, jval, found)
+    if not np.array_equal(found, counts):
+        raise RuntimeError("jacobian: the fill pass found other pairs than the count pass")
     J = sp.csr_matrix((jval, jcol, jptr), shape=(nc, nf * dim))
     J.sort_indices()
     return J
 
 
-@njit(cache=True, parallel=True)
-def jt_lam(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, lam, out):
+def _rows(a, n):
+    """``a`` (rows, ...) as float64 with n rows at least: zero rows appended (u_k = 0, lam_k = 0 beyond a's rows),
+    so a pair loop reads every column's value without an index test."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape[0] >= n:
+        return a
+    out = np.zeros((n,) + a.shape[1:])
+    out[:a.shape[0]] = a
+    return out
+
+
+@njit(**PAIR_LOOP)
+def _jt_lam(nf, tag, h, offsets, indices, x, images, m, rho0, lam, out):
+    dim = len(images)
+    kid = kernel_id(tag)
+    c = norm(kid, dim, h) / h
+    inv_h = 1.0 / h
+    irho0 = 1.0 / rho0
+    for i in prange(nf):
+        xa0, xa1, xa2 = x[i, 0], x[i, 1] if dim > 1 else 0.0, x[i, 2] if dim > 2 else 0.0
+        li, mi = lam[i], m[i]
+        s0 = s1 = s2 = 0.0
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, k, images)
+            r = np.sqrt(rsq)
+            inv_r = 1.0 / r if r > 0.0 else 0.0
+            s = (li * m[k] + lam[k] * mi) * gradient_factor(kid, c, inv_h, r, inv_r, dim)
+            s0 += s * r0
+            if dim > 1:
+                s1 += s * r1
+            if dim > 2:
+                s2 += s * r2
+        out[i, 0] = s0 * irho0
+        if dim > 1:
+            out[i, 1] = s1 * irho0
+        if dim > 2:
+            out[i, 2] = s2 * irho0
+
+
+def jt_lam(nf, kernel, h, nl, m, rho0, lam, out):
     """out[i] = (J^T lam)_i = sum_j lam_j grad_i sigma_j, (nf, dim), gather over row i.
 
     (J^T lam)_i = (1/rho0) sum_k (lam_i m_k + lam_k m_i) F_ik r_ik over the moving rows
     i < nf; ``lam`` covers the constraint rows (fluid, then walls when they are
     constraints; lam_k = 0 beyond): the pair form of consph.sph.pairs.constraint_force times -m_i.
     """
+    x, im = nl.geometry()
+    _jt_lam(nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(lam, x.shape[0]), out)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u):
+    """sum_k m_k F_jk r_jk . (u_j - u_k) over row j's columns (``u`` with a row per column: zeros for the walls
+    held still): the row of :func:`j_u`, shared with the pair-gradient pass (the same loop: the same bits)."""
+    dim = len(images)
+    xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
+    u0, u1, u2 = u[j, 0], u[j, 1] if dim > 1 else 0.0, u[j, 2] if dim > 2 else 0.0
+    s = 0.0
+    for q in range(offsets[j], offsets[j + 1]):
+        k = indices[q]
+        r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, k, images)
+        r = np.sqrt(rsq)
+        inv_r = 1.0 / r if r > 0.0 else 0.0
+        du = r0 * (u0 - u[k, 0])
+        if dim > 1:
+            du += r1 * (u1 - u[k, 1])
+        if dim > 2:
+            du += r2 * (u2 - u[k, 2])
+        s += m[k] * gradient_factor(kid, c, inv_h, r, inv_r, dim) * du
+    return s
+
+
+@njit(**PAIR_LOOP)
+def _j_u(nc, tag, h, offsets, indices, x, images, m, rho0, u, out):
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
-    scratch = np.empty((nf, dim))
-    for i in prange(nf):
-        rq = scratch[i]
-        for d in range(dim):
-            out[i, d] = 0.0
-        for q in range(offsets[i], offsets[i + 1]):
-            k = indices[q]
-            F = gradient_factor(kid, c, h, rmax, pair_vector(x, i, k, length, periodic, rq), dim)
-            if F == 0.0:
-                continue
-            s = lam[i] * m[k]
-            if k < lam.size:                      # wall rows carry multipliers when they are constraints
-                s += lam[k] * m[i]
-            s *= F / rho0
-            for d in range(dim):
-                out[i, d] += s * rq[d]
+    inv_h = 1.0 / h
+    irho0 = 1.0 / rho0
+    for j in prange(nc):
+        out[j] = _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u) * irho0
 
 
-@njit(cache=True, parallel=True)
-def j_u(nf, kid, h, support, dim, offsets, indices, x, length, periodic, m, rho0, u, out):
-    """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), (nf,).
+def j_u(nc, kernel, h, nl, m, rho0, u, out):
+    """out[j] = (J u)_j = (1/rho0) sum_k m_k F_jk r_jk . (u_j - u_k), (nc,).
 
-    ``nf`` constraint rows (fluid, then walls when they are constraints).  ``u`` is
+    ``nc`` constraint rows (fluid, then walls when they are constraints).  ``u`` is
     (n_fluid, dim) (walls held still: u_k = 0) or (N, dim) with the wall rows'
     velocities, so that J v = d sigma / dt includes moving walls.
     """
-    c = norm(kid, dim, h) / h
-    rmax = support * h
-    nd = len(length)
-    nu = u.shape[0]
-    for j in prange(nf):
-        xa0 = x[j, 0]
-        xa1 = x[j, 1] if nd > 1 else 0.0
-        xa2 = x[j, 2] if nd > 2 else 0.0
-        own = j < nu
-        u0 = u[j, 0] if own else 0.0
-        u1 = u[j, 1] if (nd > 1 and own) else 0.0
-        u2 = u[j, 2] if (nd > 2 and own) else 0.0
-        s = 0.0
-        for q in range(offsets[j], offsets[j + 1]):
-            k = indices[q]
-            r0, r1, r2, rsq = pair_components(xa0, xa1, xa2, x, k, length, periodic)
-            F = gradient_factor(kid, c, h, rmax, np.sqrt(rsq), dim)
-            if F == 0.0:
-                continue
-            s += _ju_pair(m[k] * F, r0, r1, r2, u, k, u0, u1, u2, nd)
-        out[j] = s / rho0
-
-
-@njit(cache=True, inline="always")
-def _relative_velocity(u, k, u0, u1, u2, nd):
-    """(u_j - u_k) component by component, for row j's velocity ``u0 .. u2`` and u_k = 0 for k beyond u's rows
-    (walls held still); components beyond ``nd`` are 0."""
-    d0 = u0
-    d1 = u1
-    d2 = u2
-    if k < u.shape[0]:
-        d0 -= u[k, 0]
-        if nd > 1:
-            d1 -= u[k, 1]
-        if nd > 2:
-            d2 -= u[k, 2]
-    return d0, d1, d2
-
-
-@njit(cache=True, inline="always")
-def _ju_pair(mF, r0, r1, r2, u, k, u0, u1, u2, nd):
-    """m_k F_jk r_jk . (u_j - u_k) for ``mF`` = m_k F_jk and row j's velocity ``u0 .. u2`` (u_k = 0 for k beyond
-    u's rows): the pair term of :func:`j_u`, shared with the operator's fill (the same bits)."""
-    d0, d1, d2 = _relative_velocity(u, k, u0, u1, u2, nd)
-    du = 0.0
-    du += r0 * d0
-    if nd > 1:
-        du += r1 * d1
-    if nd > 2:
-        du += r2 * d2
-    return mF * du
+    x, im = nl.geometry()
+    _j_u(nc, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(u, x.shape[0]), out)
+    return out
 
 
 # ---------------------------------------------------------------------------------------
 # pair gradients: the kernel evaluated once per operator, the products then multiply-add only
 # ---------------------------------------------------------------------------------------
 
-@njit(cache=True, parallel=True)
-def _pair_scan(nc, kid, h, support, dim, offsets, indices, x, length, periodic, rho0, fill, counts, gptr, gidx,
-               gvec, nmove, m, coef, diag, u, ju, held):
-    """The pairs within the support (0 < r < rmax) of rows 0 .. nc-1: their number into ``counts``
-    (``fill`` False), or their G_jk from ``gptr[j]`` on (``fill`` True) and then row j's entry of the
-    diagonal of coef J M^-1 J^T (:func:`_diag_row`, while the row is in cache), and with ``ju`` (nc,) not empty
-    ju[j] = (J u)_j for the velocities ``u`` (:func:`j_u`'s sum, the same bits); one function for both passes
+@njit(**PAIR_LOOP)
+def _pair_scan(nc, tag, h, rmax, offsets, split, indices, x, images, rho0, fill, counts, gptr, gidx, gvec, nmove,
+               m, coef, diag, u, ju, held, held_split, found):
+    """The pairs within the support (:func:`_within`) of rows 0 .. nc-1: their number into ``counts``
+    (``fill`` False), or their G_jk from ``gptr[j]`` on (``fill`` True; how many found into ``found[j]``, which
+    the wrapper checks against the counts) and then row j's entry of the diagonal of coef J M^-1 J^T
+    (:func:`_diag_row`, while the row is in cache), and with ``ju`` (nc,) not empty ju[j] = (J u)_j for the
+    velocities ``u`` (a row per column; :func:`j_u`'s row loop, so the same bits); one function for both passes
     (one compilation).  Rows j >= ``held`` skip their columns k >= held (walls held still: see
-    :func:`pair_gradients`)."""
+    :func:`pair_gradients`): with ``held_split`` (the lists split at held) they end at split[j], else an index
+    test leaves them out."""
+    dim = len(images)
+    kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
-    rmax = support * h
-    nd = len(length)
+    inv_h = 1.0 / h
+    irho0 = 1.0 / rho0
     with_ju = fill and ju.size > 0
     for j in prange(nc):
-        xa0 = x[j, 0]
-        xa1 = x[j, 1] if nd > 1 else 0.0
-        xa2 = x[j, 2] if nd > 2 else 0.0
-        own = with_ju and j < u.shape[0]
-        u0 = u[j, 0] if own else 0.0
-        u1 = u[j, 1] if (nd > 1 and own) else 0.0
-        u2 = u[j, 2] if (nd > 2 and own) else 0.0
-        s = 0.0
-        cnt = 0
-        p = gptr[j] if fill else 0
+        xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
         wall_row = j >= held
-        for q in range(offsets[j], offsets[j + 1]):
-            k = indices[q]
-            if wall_row and k >= held:
-                continue
-            r0, r1, r2, rsq = pair_components(xa0, xa1, xa2, x, k, length, periodic)
-            r = np.sqrt(rsq)
-            if r >= rmax or r == 0.0:
-                continue
-            if not fill:
-                cnt += 1
-                continue
-            F = gradient_factor(kid, c, h, rmax, r, dim)
-            gidx[p] = k
-            gvec[p, 0] = F * r0 / rho0
-            if nd > 1:
-                gvec[p, 1] = F * r1 / rho0
-            if nd > 2:
-                gvec[p, 2] = F * r2 / rho0
-            p += 1
-            if with_ju and F != 0.0:                   # (j_u's pairs: F != 0)
-                s += _ju_pair(m[k] * F, r0, r1, r2, u, k, u0, u1, u2, nd)
+        limit = held if wall_row else _ALL
+        qend = split[j] if (wall_row and held_split) else offsets[j + 1]
         if not fill:
+            cnt = 0
+            for q in range(offsets[j], qend):
+                k = indices[q]
+                r = np.sqrt(pair_delta(xa0, xa1, xa2, x, k, images)[3])
+                cnt += _within(r, rmax) & (k < limit)
             counts[j] = cnt
-        else:
+            continue
+        p = gptr[j]
+        pend = gptr[j + 1]
+        for q in range(offsets[j], qend):
+            # every pair is written at p, and p moves on past the pairs kept: no data-dependent branch (a pair
+            # left out is overwritten by the next one kept; the row's last slot is written by its last kept pair)
+            k = indices[q]
+            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, k, images)
+            r = np.sqrt(rsq)
+            inv_r = 1.0 / r if r > 0.0 else 0.0
+            Fi = gradient_factor(kid, c, inv_h, r, inv_r, dim) * irho0
+            if p < pend:
+                gidx[p] = k
+                gvec[p, 0] = Fi * r0
+                if dim > 1:
+                    gvec[p, 1] = Fi * r1
+                if dim > 2:
+                    gvec[p, 2] = Fi * r2
+            p += _within(r, rmax) & (k < limit)
+        found[j] = p - gptr[j]
+        if p == pend:
             diag[j] = _diag_row(j, nmove, gptr, gidx, gvec, m, coef)
-            if with_ju:
-                ju[j] = s / rho0
+        if with_ju:
+            ju[j] = _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u) * irho0
 
 
 def pair_gradients(nc, kernel, h, nl, rho0, dim, m, coef, nmove, counts=None, ju=None, held=None):
@@ -357,24 +406,32 @@ def pair_gradients(nc, kernel, h, nl, rho0, dim, m, coef, nmove, counts=None, ju
     grad_j sigma_j = sum_k m_k G_jk.  ``diag``: the diagonal of coef J M^-1 J^T with masses ``m`` (kg) and
     ``nmove`` moving rows.  ``counts`` (nc,): the rows' pair numbers at these positions, from
     :func:`density`; None: counted here.  ``ju`` = (u, out): also out (nc,) = J u, the bits of :func:`j_u`,
-    from the same pass (the kernel derivative evaluated once for both).  ``held`` (None: every pair): rows
-    j >= held store no columns k >= held.  With ``held`` = nmove and every wall at rest (no velocity, ever)
-    those pairs of two walls held still are exact zeros in every use of G (J u, the diagonal, M^-1 J^T,
-    the Schwarz blocks): most of a 3D operator's wall rows' entries."""
+    from the same pass.  ``held`` (None: every pair): rows j >= held store no columns k >= held.  With
+    ``held`` = nmove and every wall at rest (no velocity, ever) those pairs of two walls held still are exact
+    zeros in every use of G (the diagonal, M^-1 J^T, the Schwarz blocks): most of a 3D operator's wall rows'
+    entries."""
+    x, im = nl.geometry()
+    assert len(im) == dim
     gptr = np.zeros(nc + 1, dtype=np.int64)
     held = _ALL if held is None else int(held)
     diag = np.empty(nc)
-    args = (nc, kernel.kid, h, kernel.support, dim, nl.offsets, nl.indices, *nl.geometry(), rho0)
-    u, out = (np.empty((0, dim)), np.empty(0)) if ju is None else ju
-    if counts is None:
-        counts = np.empty(nc, dtype=np.int64)
-        _pair_scan(*args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)), nmove, m, coef, diag, u,
-                   np.empty(0), held)
-    np.cumsum(counts, out=gptr[1:])
-    gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep
-    gvec = np.empty((int(gptr[-1]), dim))
-    _pair_scan(*args, True, counts, gptr, gidx, gvec, nmove, m, coef, diag, u, out, held)
-    return gptr, gidx, gvec, diag
+    found = np.empty(nc, dtype=np.int64)
+    args = (nc, kernel.tag, h, kernel.support * h, nl.offsets, nl.split, nl.indices, x, im, rho0)
+    u, out = (np.empty((0, dim)), np.empty(0)) if ju is None else (_rows(ju[0], x.shape[0]), ju[1])
+    rule = (held, held < x.shape[0] and nl.split_at == held, found)
+    for attempt in range(2):
+        if counts is None:
+            counts = np.empty(nc, dtype=np.int64)
+            _pair_scan(*args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)), nmove, m, coef, diag,
+                       u, np.empty(0), *rule)
+        np.cumsum(counts, out=gptr[1:])
+        gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep
+        gvec = np.empty((int(gptr[-1]), dim))
+        _pair_scan(*args, True, counts, gptr, gidx, gvec, nmove, m, coef, diag, u, out, *rule)
+        if np.array_equal(found, counts):
+            return gptr, gidx, gvec, diag
+        counts = None           # counts taken elsewhere that the fill does not reproduce: counted here, once
+    raise RuntimeError("pair_gradients: the fill pass found other pairs than its own count pass")
 
 
 @njit(cache=True, inline="always")
@@ -428,6 +485,22 @@ def minv_jt_pairs(nmove, nc, gptr, gidx, gvec, m, lam, out):
             out[i, 1] = a1 / mi
         if dim > 2:
             out[i, 2] = a2 / mi
+
+
+@njit(cache=True, inline="always")
+def _relative_velocity(u, k, u0, u1, u2, nd):
+    """(u_j - u_k) component by component, for row j's velocity ``u0 .. u2`` and u_k = 0 for k beyond u's rows
+    (walls held still); components beyond ``nd`` are 0."""
+    d0 = u0
+    d1 = u1
+    d2 = u2
+    if k < u.shape[0]:
+        d0 -= u[k, 0]
+        if nd > 1:
+            d1 -= u[k, 1]
+        if nd > 2:
+            d2 -= u[k, 2]
+    return d0, d1, d2
 
 
 @njit(cache=True, parallel=True)

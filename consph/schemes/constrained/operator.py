@@ -58,7 +58,7 @@ class Operator:
         self.n_moving = nf                        # the fluid rows: the columns of J (times dim)
         nc = nf if nc is None else nc
         self.n_rows = nc                          # the constraint rows: the rows of A
-        self.kid, self.h, self.support, self.dim = kernel.kid, h, kernel.support, dim
+        self.kernel, self.h, self.dim = kernel, h, dim
         self.nl, self.m, self.rho0, self.coef = nl, m, rho0, coef
         self.project = project
         # the pair gradients and the diagonal in one pass (``counts``: the rows' pair numbers, from the summation

@@ -126,8 +126,7 @@ class Projection(Constrained):
             op = sv.operator(nl, coef, eps_rel)
             j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, v, jv)      # J v from the pair gradients
         else:
-            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(),
-                self.m, self.rho0, v, jv)
+            j_u(nc, s.kernel, s.h, nl, self.m, self.rho0, v, jv)
             if 0.5 * dt * np.abs(jv).max() <= prm.vel_fraction * prm.tol:
                 return 0                               # already divergence-free to tolerance: no operator
             op = sv.operator(nl, coef, eps_rel)

@@ -184,8 +184,7 @@ class Spook(Constrained):
             # J w from the operator's pass (the last step needed an operator: this one likely does too)
             op = sv.operator(nl, coef, 0.0, eps=2.0 * y * eps, ju=(w, jw))
         else:
-            j_u(nc, s.kernel.kid, s.h, s.kernel.support, s.dim, nl.offsets, nl.indices, *nl.geometry(), self.m,
-                self.rho0, w, jw)
+            j_u(nc, s.kernel, s.h, nl, self.m, self.rho0, w, jw)
         rhs = 0.5 * dt * jw + 2.0 * y * (sigma - eps * lam[:nc])
         # the max residual whose pressure error rho0 c_eq^2 |r| / (2 Y) is p_tol rho0 u_ref^2
         tol = 2.0 * y * self.p_tol / self.params.spook_c_factor ** 2
