@@ -217,6 +217,8 @@ def main(argv=None):
         print(f"SPlisHSPlasH: not installed under {a.peers} (skipped)")
     if a.ratios:
         return ratios(a, "PySPH WCSPH" in codes, "SPlisHSPlasH WCSPH" in codes)
+    from bench_passes import bandwidth        # the machine's stream bandwidth, beside the rates it bounds
+    print(f"stream bandwidth (numpy copy of 256 MB, one thread): {bandwidth() / 1e9:.1f} GB/s", flush=True)
     work = tempfile.mkdtemp(prefix="peers-")
     try:
         for t in (float(v) for v in a.t_end.split(",")):

@@ -11,11 +11,11 @@ References
   for smoothed particle hydrodynamics, J. Comput. Phys. 231, 7057-7075.
 """
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from consph.sph.eos import tait_density
 from consph.sph.kernels import kernel_id, norm, w_q
-from consph.sph.loops import PAIR_LOOP
+from consph.sph.loops import PAIR_LOOP, over_rows
 from consph.sph.neighbours import pair_delta
 
 
@@ -35,13 +35,13 @@ def extrapolate_walls(nf, space, nl, x, v, rho, p, body, eos, vg, pressure=True,
     wall_acc : (N, dim) or None  the walls' accelerations a_w (m/s^2; bodies with a prescribed motion,
                             consph.sph.motion): Eq. 27 takes g - a_w; None: walls at rest or uniform motion
 
-    One compiled specialisation per kernel and box serves every call (a parallel loop costs seconds to
+    One compiled specialisation per kernel and box serves every call (a pair loop costs seconds to
     compile): an absent body force or EOS reaches the loop as a placeholder array and a flag.
     """
     dim = x.shape[1]
-    _extrapolate(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, rho,
-                 p, np.zeros(dim) if body is None else body, _NO_EOS if eos is None else eos, vg, pressure,
-                 eos is not None, _NO_ACC if wall_acc is None else wall_acc, wall_acc is not None)
+    over_rows(_extrapolate, nf, x.shape[0], nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x,
+              space.images, v, rho, p, np.zeros(dim) if body is None else body, _NO_EOS if eos is None else eos, vg,
+              pressure, eos is not None, _NO_ACC if wall_acc is None else wall_acc, wall_acc is not None)
 
 
 def wall_pressure(nf, space, nl, x, v, rho, p, body, wall_acc=None):
@@ -56,16 +56,16 @@ _NO_ACC = np.zeros((1, 3))                   # the placeholder of absent wall ac
 
 
 @njit(**PAIR_LOOP)
-def _extrapolate(nf, tag, h, offsets, split, indices, x, images, v, rho, p, body, eos, vg, pressure,
+def _extrapolate(lo, hi, nf, tag, h, offsets, split, indices, x, images, v, rho, p, body, eos, vg, pressure,
                  density, wall_acc, accel):
-    """Each wall row w sums its fluid columns (offsets[w] .. split[w]) in one straight loop: Shepard sums of
-    W, v W and (p_f + rho_f (g - a_w) . r_wf) W."""
+    """Wall rows lo .. hi-1 (>= nf): each wall row w sums its fluid columns (offsets[w] .. split[w]) in one
+    straight loop: Shepard sums of W, v W and (p_f + rho_f (g - a_w) . r_wf) W."""
     n = v.shape[0]
     dim = len(images)
     kid = kernel_id(tag)
     c = norm(kid, dim, h)
     inv_h = 1.0 / h
-    for w in prange(nf, n):
+    for w in range(lo, hi):
         xw0, xw1, xw2 = x[w, 0], x[w, 1] if dim > 1 else 0.0, x[w, 2] if dim > 2 else 0.0
         # (g - a_w), constant over the row
         g0 = body[0] - (wall_acc[w, 0] if accel else 0.0)

@@ -14,10 +14,10 @@ References
 - Colagrossi, A. & Landrini, M. (2003), J. Comput. Phys. 191, 448-475.
 """
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from consph.sph.kernels import kernel_id, w_q
-from consph.sph.loops import PAIR_LOOP
+from consph.sph.loops import PAIR_LOOP, over_rows
 from consph.sph.neighbours import pair_delta
 
 
@@ -30,19 +30,19 @@ def mls_linear(n, kernel, h, dim, nl, field, sample, out):
     sample = np.asarray(sample, dtype=np.bool_)
     ws = sample.astype(np.float64)                 # the sample as a weight 0 / 1 (times a finite W only)
     pf = np.where(sample, field, 0.0)              # the field where sampled, 0 elsewhere (no inf/nan enters a sum)
-    _mls_linear(n, kernel.tag, h, nl.offsets, nl.indices, x, im, field, ws, pf, out)
+    over_rows(_mls_linear, 0, n, kernel.tag, h, nl.offsets, nl.indices, x, im, field, ws, pf, out)
 
 
 @njit(**PAIR_LOOP)
-def _mls_linear(nf, tag, h, offsets, indices, x, images, p, ws, pf, out):
-    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with ws[b] = 1, (nf,).
-    A parallel gather (row a writes only out[a] and its own scratch): the same bits on any thread count.
+def _mls_linear(lo, hi, tag, h, offsets, indices, x, images, p, ws, pf, out):
+    """out[a] = c0 of the kernel-weighted linear fit of p over a's neighbours b with ws[b] = 1, rows lo .. hi-1.
+    A gather (row a writes only out[a] and its own scratch): the same bits on any thread count.
     ``images`` a tuple (NeighbourList.geometry): the fit's size is a compile-time constant."""
     nb = len(images) + 1
-    Ms = np.empty((nf, nb, nb))
-    rhss = np.empty((nf, nb))
-    for a in prange(nf):
-        out[a] = _fit_row(a, tag, h, offsets, indices, x, images, p, ws, pf, Ms[a], rhss[a])
+    M = np.empty((nb, nb))
+    rhs = np.empty(nb)
+    for a in range(lo, hi):
+        out[a] = _fit_row(a, tag, h, offsets, indices, x, images, p, ws, pf, M, rhs)
 
 
 @njit(cache=True, inline="always")

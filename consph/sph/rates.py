@@ -26,10 +26,10 @@ References
   improvements and applications, Comput. Methods Appl. Mech. Engrg. 139, 375-408.
 """
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from consph.sph.kernels import gradient_factor, kernel_id, norm
-from consph.sph.loops import PAIR_LOOP, particle_factors
+from consph.sph.loops import PAIR_LOOP, over_rows, particle_factors
 from consph.sph.neighbours import pair_delta
 from consph.sph.pairs import (ETA2, antuono_diffusion, artificial_viscosity, boundary_force, constraint_force,
                               continuity, density_diffusion, laminar_viscosity, morris_viscosity, pressure_gradient)
@@ -53,13 +53,13 @@ def fluid_rates(nf, space, nl, x, v, vg, rho, p, m, terms, acc, drho):
     irho, vol = np.empty(n), np.empty(n)
     pr2 = np.empty(n if terms.pressure is not None else 0)
     particle_factors(n, rho, m, p if terms.pressure is not None else None, irho, vol, pr2)
-    _rates(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, vg, rho, irho, vol, pr2, m,
-           terms.pressure, terms.viscosity, terms.morris, terms.artvisc, terms.body, terms.diffusion,
-           terms.constraint, terms.rho0, acc, drho, terms.grad_rho, terms.repulsion)
+    over_rows(_rates, 0, nf, nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, vg, rho,
+              irho, vol, pr2, m, terms.pressure, terms.viscosity, terms.morris, terms.artvisc, terms.body,
+              terms.diffusion, terms.constraint, terms.rho0, acc, drho, terms.grad_rho, terms.repulsion)
 
 
 @njit(**PAIR_LOOP)
-def _rates(nf, tag, h, offsets, split, indices, x, images, v, vg, rho, irho, vol, pr2, m,
+def _rates(lo, hi, nf, tag, h, offsets, split, indices, x, images, v, vg, rho, irho, vol, pr2, m,
            pressure, viscosity, morris, artvisc, body, diffusion, constraint, rho0, acc, drho, grad_rho, repulsion):
     """The lifting loop of :func:`fluid_rates`: every optional term as its own argument (None: pruned), the kernel
     (``tag``) and the box (``images``) compiled in.  Row a sums its fluid neighbours, then its wall neighbours
@@ -70,7 +70,7 @@ def _rates(nf, tag, h, offsets, split, indices, x, images, v, vg, rho, irho, vol
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
     e = ETA2 * h * h
-    for a in prange(nf):
+    for a in range(lo, hi):
         xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
         va0, va1, va2 = v[a, 0], v[a, 1] if dim > 1 else 0.0, v[a, 2] if dim > 2 else 0.0
         rho_a, irho_a = rho[a], irho[a]
@@ -206,17 +206,18 @@ def density_gradient(nf, space, nl, x, rho, m, grad):
     """
     irho, vol = np.empty(nf), np.empty(nf)
     particle_factors(nf, rho, m, None, irho, vol, irho[:0])
-    _density_gradient(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, rho, vol, grad)
+    over_rows(_density_gradient, 0, nf, nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images,
+              rho, vol, grad)
     return grad
 
 
 @njit(**PAIR_LOOP)
-def _density_gradient(nf, tag, h, offsets, split, indices, x, images, rho, vol, grad):
+def _density_gradient(lo, hi, nf, tag, h, offsets, split, indices, x, images, rho, vol, grad):
     dim = len(images)                          # compile-time dim, kernel and box (see _rates)
     kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
-    for a in prange(nf):
+    for a in range(lo, hi):
         xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
         rho_a = rho[a]
         # moment matrix M = sum_b r_ba (x) grad_a W_ab V_b (symmetric; padded with 1 beyond dim) and g

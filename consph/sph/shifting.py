@@ -48,10 +48,10 @@ References
   Comput. Methods Appl. Mech. Engrg. 315, 25-49.
 """
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from consph.sph.kernels import gradient_factor, kernel_id, norm
-from consph.sph.loops import PAIR_LOOP, particle_factors
+from consph.sph.loops import PAIR_LOOP, over_rows, particle_factors
 from consph.sph.neighbours import pair_delta
 
 
@@ -70,123 +70,128 @@ def shift(nf, space, nl, x, v, rho, m, A, dt, dr, dv, drho, u_global=-1.0, ale=F
     n = x.shape[0]
     irho, vol = np.empty(n), np.empty(n)
     particle_factors(n, rho, m, None, irho, vol, irho[:0])
-    _shift(nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, rho, vol, A, dt,
-           dr, dv, drho, space.lo, space.length, space.periodic, u_global, ale)
+    for stage in range(3):          # each pass over every row before the next reads its results
+        over_rows(_shift, 0, nf, stage, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v,
+                  rho, vol, A, dt, dr, dv, drho, space.lo, space.length, space.periodic, u_global, ale)
 
 
 @njit(**PAIR_LOOP)
-def _shift(nf, tag, h, offsets, split, indices, x, images, v, rho, vol, A, dt, dr, dv, drho,
+def _shift(row0, row1, stage, tag, h, offsets, split, indices, x, images, v, rho, vol, A, dt, dr, dv, drho,
            lo, length, periodic, u_global, ale):
-    """Row a sums its fluid columns (offsets[a] .. split[a]) and its wall columns (split[a] .. offsets[a + 1]) in
-    straight loops: grad C over both, the increments of v and rho over the fluid, and with ``ale`` the walls'
-    share of the continuity equation (delta r_b = 0 for a wall)."""
+    """Stage ``stage`` (0: displacement, 1: increments, 2: update) of rows row0 .. row1-1.  Row a sums its fluid
+    columns (offsets[a] .. split[a]) and its wall columns (split[a] .. offsets[a + 1]) in straight loops: grad C
+    over both, the increments of v and rho over the fluid, and with ``ale`` the walls' share of the continuity
+    equation (delta r_b = 0 for a wall)."""
     dim = len(images)
     kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
-    for a in prange(nf):
-        xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
-        speed = u_global
-        if u_global < 0.0:
-            s2 = v[a, 0] * v[a, 0]
+    if stage == 0:
+        for a in range(row0, row1):
+            xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
+            speed = u_global
+            if u_global < 0.0:
+                s2 = v[a, 0] * v[a, 0]
+                if dim > 1:
+                    s2 += v[a, 1] * v[a, 1]
+                if dim > 2:
+                    s2 += v[a, 2] * v[a, 2]
+                speed = np.sqrt(s2)
+            D = A * h * speed * dt                           # Lind et al. 2012 (local) / Xu et al. 2009 (global)
+            g0 = g1 = g2 = 0.0                               # grad C_a = sum_b V_b grad_a W_ab, fluid and walls
+            for q in range(offsets[a], offsets[a + 1]):
+                b = indices[q]
+                r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+                r = np.sqrt(rsq)
+                inv_r = 1.0 / r if r > 0.0 else 0.0
+                FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
+                g0 += FV * r0
+                if dim > 1:
+                    g1 += FV * r1
+                if dim > 2:
+                    g2 += FV * r2
+            dr[a, 0] = -D * g0                               # delta r_a = -D grad C_a
             if dim > 1:
-                s2 += v[a, 1] * v[a, 1]
+                dr[a, 1] = -D * g1
             if dim > 2:
-                s2 += v[a, 2] * v[a, 2]
-            speed = np.sqrt(s2)
-        D = A * h * speed * dt                           # Lind et al. 2012 (local) / Xu et al. 2009 (global)
-        g0 = g1 = g2 = 0.0                               # grad C_a = sum_b V_b grad_a W_ab, fluid and walls
-        for q in range(offsets[a], offsets[a + 1]):
-            b = indices[q]
-            r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
-            r = np.sqrt(rsq)
-            inv_r = 1.0 / r if r > 0.0 else 0.0
-            FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
-            g0 += FV * r0
+                dr[a, 2] = -D * g2
+    elif stage == 1:
+        for a in range(row0, row1):
+            xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
+            da0, da1, da2 = dr[a, 0], dr[a, 1] if dim > 1 else 0.0, dr[a, 2] if dim > 2 else 0.0
+            va0, va1, va2 = v[a, 0], v[a, 1] if dim > 1 else 0.0, v[a, 2] if dim > 2 else 0.0
+            rho_a = rho[a]
+            sr = 0.0                                         # the density's sum
+            w0 = w1 = w2 = 0.0                               # dv_a
+            if ale:
+                # fluid columns: (delta r_a - delta r_b) . V_b grad_a W_ab in the continuity equation
+                for q in range(offsets[a], split[a]):
+                    b = indices[q]
+                    r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+                    r = np.sqrt(rsq)
+                    inv_r = 1.0 / r if r > 0.0 else 0.0
+                    FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
+                    d0 = da0 - dr[b, 0]
+                    dra = da0 * r0
+                    drr = d0 * r0
+                    if dim > 1:
+                        dra += da1 * r1
+                        drr += (da1 - dr[b, 1]) * r1
+                    if dim > 2:
+                        dra += da2 * r2
+                        drr += (da2 - dr[b, 2]) * r2
+                    proj = FV * dra                          # delta r_a . V_b grad_a W_ab
+                    sr += FV * drr
+                    w0 += (v[b, 0] - va0) * proj
+                    if dim > 1:
+                        w1 += (v[b, 1] - va1) * proj
+                    if dim > 2:
+                        w2 += (v[b, 2] - va2) * proj
+                # wall columns: delta r_b = 0; no velocity increment from the walls
+                for q in range(split[a], offsets[a + 1]):
+                    b = indices[q]
+                    r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+                    r = np.sqrt(rsq)
+                    inv_r = 1.0 / r if r > 0.0 else 0.0
+                    FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
+                    dra = da0 * r0
+                    if dim > 1:
+                        dra += da1 * r1
+                    if dim > 2:
+                        dra += da2 * r2
+                    sr += FV * dra
+                drho[a] = rho_a * sr                         # the continuity equation, delta r as transport
+            else:
+                # fluid columns only: delta r_a . grad rho_a and delta r_a . grad v_a
+                for q in range(offsets[a], split[a]):
+                    b = indices[q]
+                    r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
+                    r = np.sqrt(rsq)
+                    inv_r = 1.0 / r if r > 0.0 else 0.0
+                    FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
+                    dra = da0 * r0
+                    if dim > 1:
+                        dra += da1 * r1
+                    if dim > 2:
+                        dra += da2 * r2
+                    proj = FV * dra                          # delta r_a . V_b grad_a W_ab
+                    sr += (rho[b] - rho_a) * proj
+                    w0 += (v[b, 0] - va0) * proj
+                    if dim > 1:
+                        w1 += (v[b, 1] - va1) * proj
+                    if dim > 2:
+                        w2 += (v[b, 2] - va2) * proj
+                drho[a] = sr
+            dv[a, 0] = w0
             if dim > 1:
-                g1 += FV * r1
+                dv[a, 1] = w1
             if dim > 2:
-                g2 += FV * r2
-        dr[a, 0] = -D * g0                               # delta r_a = -D grad C_a
-        if dim > 1:
-            dr[a, 1] = -D * g1
-        if dim > 2:
-            dr[a, 2] = -D * g2
-    for a in prange(nf):
-        xa0, xa1, xa2 = x[a, 0], x[a, 1] if dim > 1 else 0.0, x[a, 2] if dim > 2 else 0.0
-        da0, da1, da2 = dr[a, 0], dr[a, 1] if dim > 1 else 0.0, dr[a, 2] if dim > 2 else 0.0
-        va0, va1, va2 = v[a, 0], v[a, 1] if dim > 1 else 0.0, v[a, 2] if dim > 2 else 0.0
-        rho_a = rho[a]
-        sr = 0.0                                         # the density's sum
-        w0 = w1 = w2 = 0.0                               # dv_a
-        if ale:
-            # fluid columns: (delta r_a - delta r_b) . V_b grad_a W_ab in the continuity equation
-            for q in range(offsets[a], split[a]):
-                b = indices[q]
-                r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
-                r = np.sqrt(rsq)
-                inv_r = 1.0 / r if r > 0.0 else 0.0
-                FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
-                d0 = da0 - dr[b, 0]
-                dra = da0 * r0
-                drr = d0 * r0
-                if dim > 1:
-                    dra += da1 * r1
-                    drr += (da1 - dr[b, 1]) * r1
-                if dim > 2:
-                    dra += da2 * r2
-                    drr += (da2 - dr[b, 2]) * r2
-                proj = FV * dra                          # delta r_a . V_b grad_a W_ab
-                sr += FV * drr
-                w0 += (v[b, 0] - va0) * proj
-                if dim > 1:
-                    w1 += (v[b, 1] - va1) * proj
-                if dim > 2:
-                    w2 += (v[b, 2] - va2) * proj
-            # wall columns: delta r_b = 0; no velocity increment from the walls
-            for q in range(split[a], offsets[a + 1]):
-                b = indices[q]
-                r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
-                r = np.sqrt(rsq)
-                inv_r = 1.0 / r if r > 0.0 else 0.0
-                FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
-                dra = da0 * r0
-                if dim > 1:
-                    dra += da1 * r1
-                if dim > 2:
-                    dra += da2 * r2
-                sr += FV * dra
-            drho[a] = rho_a * sr                         # the continuity equation, delta r as transport
-        else:
-            # fluid columns only: delta r_a . grad rho_a and delta r_a . grad v_a
-            for q in range(offsets[a], split[a]):
-                b = indices[q]
-                r0, r1, r2, rsq = pair_delta(xa0, xa1, xa2, x, b, images)
-                r = np.sqrt(rsq)
-                inv_r = 1.0 / r if r > 0.0 else 0.0
-                FV = gradient_factor(kid, c, inv_h, r, inv_r, dim) * vol[b]
-                dra = da0 * r0
-                if dim > 1:
-                    dra += da1 * r1
-                if dim > 2:
-                    dra += da2 * r2
-                proj = FV * dra                          # delta r_a . V_b grad_a W_ab
-                sr += (rho[b] - rho_a) * proj
-                w0 += (v[b, 0] - va0) * proj
-                if dim > 1:
-                    w1 += (v[b, 1] - va1) * proj
-                if dim > 2:
-                    w2 += (v[b, 2] - va2) * proj
-            drho[a] = sr
-        dv[a, 0] = w0
-        if dim > 1:
-            dv[a, 1] = w1
-        if dim > 2:
-            dv[a, 2] = w2
-    for a in prange(nf):
-        rho[a] += drho[a]
-        for d in range(dim):
-            v[a, d] += dv[a, d]
-            x[a, d] += dr[a, d]
-            if periodic[d]:
-                x[a, d] = lo[d] + (x[a, d] - lo[d]) % length[d]
+                dv[a, 2] = w2
+    elif stage == 2:
+        for a in range(row0, row1):
+            rho[a] += drho[a]
+            for d in range(dim):
+                v[a, d] += dv[a, d]
+                x[a, d] += dr[a, d]
+                if periodic[d]:
+                    x[a, d] = lo[d] + (x[a, d] - lo[d]) % length[d]

@@ -94,8 +94,9 @@ def test_operator_diagonal_and_counts_match_the_assembled_operator(rng):
         assert np.array_equal(a, b)
 
 
-def test_operator_pass_gives_j_u_bit_for_bit(rng):
-    """J u from the operator's fill pass (spook's fused right-hand side) is j_u's output bit for bit, and J u of
+def test_operator_pass_gives_j_u(rng):
+    """J u from the operator's fill pass (spook's fused right-hand side) is j_u's output to rounding (the same row
+    source inlined into two loops that LLVM vectorises each its own way: equal bits are not promised), and J u of
     the assembled Jacobian to rounding: walls held still (u over the fluid rows) and moving (u over all rows,
     J v = d sigma / dt then counts the wall velocities)."""
     s = _channel(rng)
@@ -107,7 +108,7 @@ def test_operator_pass_gives_j_u_bit_for_bit(rng):
         j_u(nf, s.kernel, s.h, nl, m, rho0, u, ref)
         fused = np.full(nf, np.nan)
         Operator(nf, s.kernel, s.h, dim, nl, m, rho0, 0.37, False, eps_rel=0.0, ju=(u, fused))
-        assert np.array_equal(fused, ref)
+        assert np.allclose(fused, ref, rtol=0.0, atol=1e-14 * np.max(np.abs(ref)))
         # the oracle: J acts on the fluid coordinates; a moving wall particle k adds -(m_k / rho0) grad_j W_jk . u_k
         # to row j (brute force over all pairs, minimum image in x)
         wall = np.zeros(nf)

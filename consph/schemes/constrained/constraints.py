@@ -49,7 +49,7 @@ import scipy.sparse as sp
 from numba import njit, prange
 
 from consph.sph.kernels import gradient_factor, kernel_id, norm, w_q
-from consph.sph.loops import PAIR_LOOP
+from consph.sph.loops import PAIR_LOOP, over_rows
 from consph.sph.neighbours import pair_delta
 
 _ALL = 2 ** 62          # ``held`` of none: every pair kept
@@ -64,7 +64,7 @@ def _within(r, rmax):
 
 
 @njit(**PAIR_LOOP)
-def _density(nr, tag, h, rmax, offsets, indices, x, images, m, out, counts, held):
+def _density(lo, hi, nr, tag, h, rmax, offsets, indices, x, images, m, out, counts, held):
     """out[j] = sum_k m_k W_jk (self term included), rows j < nr, every column; with ``counts`` not empty also
     the row's number of pairs within the support (:func:`_within`), rows j >= held counting no columns k >= held
     (:func:`pair_gradients`' rule), as an integer select: the lists need no split."""
@@ -74,7 +74,7 @@ def _density(nr, tag, h, rmax, offsets, indices, x, images, m, out, counts, held
     inv_h = 1.0 / h
     w0 = w_q(kid, 0.0, dim)
     count = counts.size > 0
-    for j in prange(nr):
+    for j in range(lo, hi):
         xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
         limit = held if j >= held else _ALL
         s = m[j] * w0
@@ -96,7 +96,7 @@ def density(nf, kernel, h, nl, m, dim, out=None, counts=None, held=None):
     out = np.empty(nf) if out is None else out
     x, im = nl.geometry()
     assert len(im) == dim
-    _density(nf, kernel.tag, h, kernel.support * h, nl.offsets, nl.indices, x, im, m, out,
+    over_rows(_density, 0, nf, nf, kernel.tag, h, kernel.support * h, nl.offsets, nl.indices, x, im, m, out,
              _NO_COUNTS if counts is None else counts, _ALL if held is None else int(held))
     return out
 
@@ -133,14 +133,14 @@ def reference_density(scene, nl, m, full_rel=1e-3):
 
 
 @njit(**PAIR_LOOP)
-def _self_grad(nr, tag, h, offsets, indices, x, images, m, rho0, g):
+def _self_grad(lo, hi, nr, tag, h, offsets, indices, x, images, m, rho0, g):
     """g[j] = grad_j sigma_j = (1/rho0) sum_k m_k F_jk r_jk, (nr, dim), every column."""
     dim = len(images)
     kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
     irho0 = 1.0 / rho0
-    for j in prange(nr):
+    for j in range(lo, hi):
         xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
         s0 = s1 = s2 = 0.0
         for q in range(offsets[j], offsets[j + 1]):
@@ -162,7 +162,7 @@ def _self_grad(nr, tag, h, offsets, indices, x, images, m, rho0, g):
 
 
 @njit(**PAIR_LOOP)
-def _jac_scan(nc, nf, tag, h, rmax, offsets, split, indices, x, images, fluid_first, m, rho0, g, fill, counts,
+def _jac_scan(lo, hi, nc, nf, tag, h, rmax, offsets, split, indices, x, images, fluid_first, m, rho0, g, fill, counts,
               jptr, jcol, jval, found):
     """The Jacobian's rows j < nc: with ``fill`` False their entry numbers into ``counts`` (dim per moving j and
     per fluid column within the support), with ``fill`` True row j of J from ``jptr[j]`` on: grad_j sigma_j
@@ -175,7 +175,7 @@ def _jac_scan(nc, nf, tag, h, rmax, offsets, split, indices, x, images, fluid_fi
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
     irho0 = 1.0 / rho0
-    for j in prange(nc):
+    for j in range(lo, hi):
         xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
         qend = split[j] if fluid_first else offsets[j + 1]
         if not fill:
@@ -228,14 +228,14 @@ def jacobian(nf, kernel, h, nl, m, rho0, dim, nc=None):
     counts = np.empty(nc, dtype=np.int64)
     found = np.empty(nc, dtype=np.int64)
     g = np.empty((nf, dim))
-    _jac_scan(*args, g, False, counts, counts, np.empty(0, np.int64), np.empty(0), found)
+    over_rows(_jac_scan, 0, nc, *args, g, False, counts, counts, np.empty(0, np.int64), np.empty(0), found)
     jptr = np.zeros(nc + 1, dtype=np.int64)
     np.cumsum(counts, out=jptr[1:])
     nnz = int(jptr[-1])
     jcol = np.empty(nnz, dtype=np.int64)
     jval = np.empty(nnz)
-    _self_grad(nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, g)
-    _jac_scan(*args, g, True, counts, jptr, jcol, jval, found)
+    over_rows(_self_grad, 0, nf, nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, g)
+    over_rows(_jac_scan, 0, nc, *args, g, True, counts, jptr, jcol, jval, found)
     if not np.array_equal(found, counts):
         raise RuntimeError("jacobian: the fill pass found other pairs than the count pass")
     J = sp.csr_matrix((jval, jcol, jptr), shape=(nc, nf * dim))
@@ -255,13 +255,13 @@ def _rows(a, n):
 
 
 @njit(**PAIR_LOOP)
-def _jt_lam(nf, tag, h, offsets, indices, x, images, m, rho0, lam, out):
+def _jt_lam(lo, hi, nf, tag, h, offsets, indices, x, images, m, rho0, lam, out):
     dim = len(images)
     kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
     irho0 = 1.0 / rho0
-    for i in prange(nf):
+    for i in range(lo, hi):
         xa0, xa1, xa2 = x[i, 0], x[i, 1] if dim > 1 else 0.0, x[i, 2] if dim > 2 else 0.0
         li, mi = lam[i], m[i]
         s0 = s1 = s2 = 0.0
@@ -291,14 +291,15 @@ def jt_lam(nf, kernel, h, nl, m, rho0, lam, out):
     constraints; lam_k = 0 beyond): the pair form of consph.sph.pairs.constraint_force times -m_i.
     """
     x, im = nl.geometry()
-    _jt_lam(nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(lam, x.shape[0]), out)
+    over_rows(_jt_lam, 0, nf, nf, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(lam, x.shape[0]), out)
     return out
 
 
 @njit(cache=True, inline="always")
 def _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u):
     """sum_k m_k F_jk r_jk . (u_j - u_k) over row j's columns (``u`` with a row per column: zeros for the walls
-    held still): the row of :func:`j_u`, shared with the pair-gradient pass (the same loop: the same bits)."""
+    held still): the row of :func:`j_u`, shared with the pair-gradient pass (the same source; each host loop is
+    vectorised by LLVM its own way, so the two agree to rounding, not bit for bit)."""
     dim = len(images)
     xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
     u0, u1, u2 = u[j, 0], u[j, 1] if dim > 1 else 0.0, u[j, 2] if dim > 2 else 0.0
@@ -318,13 +319,13 @@ def _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u):
 
 
 @njit(**PAIR_LOOP)
-def _j_u(nc, tag, h, offsets, indices, x, images, m, rho0, u, out):
+def _j_u(lo, hi, nc, tag, h, offsets, indices, x, images, m, rho0, u, out):
     dim = len(images)
     kid = kernel_id(tag)
     c = norm(kid, dim, h) / h
     inv_h = 1.0 / h
     irho0 = 1.0 / rho0
-    for j in prange(nc):
+    for j in range(lo, hi):
         out[j] = _ju_row(j, kid, c, inv_h, offsets, indices, x, images, m, u) * irho0
 
 
@@ -336,7 +337,7 @@ def j_u(nc, kernel, h, nl, m, rho0, u, out):
     velocities, so that J v = d sigma / dt includes moving walls.
     """
     x, im = nl.geometry()
-    _j_u(nc, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(u, x.shape[0]), out)
+    over_rows(_j_u, 0, nc, nc, kernel.tag, h, nl.offsets, nl.indices, x, im, m, rho0, _rows(u, x.shape[0]), out)
     return out
 
 
@@ -345,13 +346,13 @@ def j_u(nc, kernel, h, nl, m, rho0, u, out):
 # ---------------------------------------------------------------------------------------
 
 @njit(**PAIR_LOOP)
-def _pair_scan(nc, tag, h, rmax, offsets, split, indices, x, images, rho0, fill, counts, gptr, gidx, gvec, nmove,
-               m, coef, diag, u, ju, held, held_split, found):
+def _pair_scan(lo, hi, nc, tag, h, rmax, offsets, split, indices, x, images, rho0, fill, counts, gptr, gidx, gvec,
+               nmove, m, coef, diag, u, ju, held, held_split, found):
     """The pairs within the support (:func:`_within`) of rows 0 .. nc-1: their number into ``counts``
     (``fill`` False), or their G_jk from ``gptr[j]`` on (``fill`` True; how many found into ``found[j]``, which
     the wrapper checks against the counts) and then row j's entry of the diagonal of coef J M^-1 J^T
     (:func:`_diag_row`, while the row is in cache), and with ``ju`` (nc,) not empty ju[j] = (J u)_j for the
-    velocities ``u`` (a row per column; :func:`j_u`'s row loop, so the same bits); one function for both passes
+    velocities ``u`` (a row per column; :func:`j_u`'s row loop: the same to rounding); one function for both passes
     (one compilation).  Rows j >= ``held`` skip their columns k >= held (walls held still: see
     :func:`pair_gradients`): with ``held_split`` (the lists split at held) they end at split[j], else an index
     test leaves them out."""
@@ -361,7 +362,7 @@ def _pair_scan(nc, tag, h, rmax, offsets, split, indices, x, images, rho0, fill,
     inv_h = 1.0 / h
     irho0 = 1.0 / rho0
     with_ju = fill and ju.size > 0
-    for j in prange(nc):
+    for j in range(lo, hi):
         xa0, xa1, xa2 = x[j, 0], x[j, 1] if dim > 1 else 0.0, x[j, 2] if dim > 2 else 0.0
         wall_row = j >= held
         limit = held if wall_row else _ALL
@@ -422,12 +423,12 @@ def pair_gradients(nc, kernel, h, nl, rho0, dim, m, coef, nmove, counts=None, ju
     for attempt in range(2):
         if counts is None:
             counts = np.empty(nc, dtype=np.int64)
-            _pair_scan(*args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)), nmove, m, coef, diag,
-                       u, np.empty(0), *rule)
+            over_rows(_pair_scan, 0, nc, *args, False, counts, gptr, np.empty(0, np.int32), np.empty((0, dim)), nmove,
+                      m, coef, diag, u, np.empty(0), *rule)
         np.cumsum(counts, out=gptr[1:])
         gidx = np.empty(int(gptr[-1]), dtype=np.int32)      # 4 bytes: the products stream it every sweep
         gvec = np.empty((int(gptr[-1]), dim))
-        _pair_scan(*args, True, counts, gptr, gidx, gvec, nmove, m, coef, diag, u, out, *rule)
+        over_rows(_pair_scan, 0, nc, *args, True, counts, gptr, gidx, gvec, nmove, m, coef, diag, u, out, *rule)
         if np.array_equal(found, counts):
             return gptr, gidx, gvec, diag
         counts = None           # counts taken elsewhere that the fill does not reproduce: counted here, once
