@@ -29,7 +29,7 @@ import json
 import numpy as np
 from consph.run.simulate import run_case
 from consph.cases import CASES
-case, resolution, t_end, seed, eps, out = sys.argv[1:7]
+case, resolution, t_end, seed, eps, out, scheme = sys.argv[1:8]
 cls = type(CASES[case])
 if int(seed) >= 0:
     make = cls.scene
@@ -40,7 +40,7 @@ if int(seed) >= 0:
         s.particles.x[:nf] += float(eps) * s.dx * rng.standard_normal(s.particles.x[:nf].shape)
         return s
     cls.scene = scene
-m = run_case(case, resolution=int(resolution) if resolution != "-" else None,
+m = run_case(case, scheme=None if scheme == "-" else scheme, resolution=int(resolution) if resolution != "-" else None,
              t_end=float(t_end) if t_end != "-" else None, out=out, quiet=True)
 assert not outside_modules(), outside_modules()
 print("RESULT " + json.dumps({"status": m.get("status"), "errors": m.get("errors"), "steps": m.get("n_steps"),
@@ -48,11 +48,11 @@ print("RESULT " + json.dumps({"status": m.get("status"), "errors": m.get("errors
 """
 
 
-def one(root, case, resolution, t_end, seed, eps, out):
+def one(root, case, resolution, t_end, seed, eps, out, scheme="-"):
     env = dict(os.environ, PYTHONPATH=str(root), BITCOMPARE_TREE=str(root), NUMBA_NUM_THREADS="1",
                PYTHONHASHSEED="0")
     env.pop("PYTHONSAFEPATH", None)
-    cmd = [sys.executable, "-c", CHILD, case, str(resolution), str(t_end), str(seed), str(eps), str(out)]
+    cmd = [sys.executable, "-c", CHILD, case, str(resolution), str(t_end), str(seed), str(eps), str(out), scheme]
     p = subprocess.run(cmd, cwd=str(root), env=env, capture_output=True, text=True)
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
     if p.returncode != 0 or not lines:
@@ -80,6 +80,7 @@ def same_digits(a, b, digits):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--case", required=True)
+    ap.add_argument("--scheme", default="-", help="the scheme ('-': the case's default)")
     ap.add_argument("--resolution", default="-")
     ap.add_argument("--t-end", default="-")
     ap.add_argument("--base", required=True, help="the commit before the change (a git worktree)")
@@ -97,12 +98,14 @@ def main(argv=None):
         runs = [("base", base, -1), ("head", REPO, -1)] + [(f"base, seed {s}", base, s) for s in seeds]
         res = {}
         for label, root, seed in runs:
-            r = one(root, a.case, a.resolution, a.t_end, seed, a.eps, tmp / label.replace(", ", "-").replace(" ", ""))
+            r = one(root, a.case, a.resolution, a.t_end, seed, a.eps, tmp / label.replace(", ", "-").replace(" ", ""),
+                    a.scheme)
             res[label] = r
             print(f"{label}: {r['status']}, {r['steps']} steps, {r['wall']:.1f} s", flush=True)
         keys = sorted(set().union(*(flat(r["errors"]).keys() for r in res.values())))
         labels = [lab for lab, _, _ in runs]
-        lines = [f"`python validation/rounding_spread.py --case {a.case} --resolution {a.resolution} --t-end {a.t_end} "
+        lines = [f"`python validation/rounding_spread.py --case {a.case} --scheme {a.scheme} "
+                 f"--resolution {a.resolution} --t-end {a.t_end} "
                  f"--base {a.base} --seeds {a.seeds} --eps {a.eps}`", "",
                  "| measure | " + " | ".join(labels) + " | verdict |", "|---" * (len(labels) + 2) + "|"]
         for k in keys:
