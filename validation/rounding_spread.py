@@ -1,20 +1,23 @@
 """Does a change that moves bits on purpose stay inside the spread of rounding?  A case is run at a base
 commit unperturbed and with its initial positions perturbed by ``--eps`` dx (Gaussian, one run per seed), and
-in this tree unperturbed; each of the case's error measures (metrics.json ``errors``) is printed per run with
-the base runs' spread [min, max], and whether this tree's value lies inside it.  For the laminar channels
+in this tree unperturbed (and with ``--head-seeds``, perturbed too); each of the case's error measures
+(metrics.json ``errors``) is printed with the base runs' spread [min, median, max] and how many of this tree's
+runs lie inside it, beside the fraction expected of runs drawn from one distribution.  For the laminar channels
 (Poiseuille, Couette), whose errors do not depend on rounding, the check is instead that this tree's errors
 equal the base's to ``--digits`` significant digits.
 
 Each run is its own process with the tree on PYTHONPATH (the launcher of tools/bitcompare.py), one numba
 thread, runs of the two trees alternating.
 
-    python validation/rounding_spread.py --case dam-break --resolution 40 --base REF [--seeds 1,2,3] [--eps 1e-12]
+    python validation/rounding_spread.py --case dam-break --resolution 40 --base REF [--seeds 1,2,3]
+        [--head-seeds 1,2,3] [--eps 1e-12]
     python validation/rounding_spread.py --case poiseuille --base REF --seeds ''
 """
 import argparse
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -85,17 +88,22 @@ def main(argv=None):
     ap.add_argument("--t-end", default="-")
     ap.add_argument("--base", required=True, help="the commit before the change (a git worktree)")
     ap.add_argument("--seeds", default="1,2,3", help="perturbed base runs ('' for none)")
+    ap.add_argument("--head-seeds", default="", help="perturbed runs of this tree too ('' for none)")
     ap.add_argument("--eps", type=float, default=1e-12, help="the perturbation, in dx")
     ap.add_argument("--digits", type=int, default=4)
     ap.add_argument("--out", default=None, help="a markdown table is written here too")
     a = ap.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
+    head_seeds = [int(s) for s in a.head_seeds.split(",") if s.strip()]
     tmp = Path(tempfile.mkdtemp(prefix="spread-"))
     made = []
     try:
         base = tmp / "base"
         bc.make_worktree(a.base, base, made)
-        runs = [("base", base, -1), ("head", REPO, -1)] + [(f"base, seed {s}", base, s) for s in seeds]
+        runs = [("base", base, -1), ("head", REPO, -1)]
+        for k in range(max(len(seeds), len(head_seeds))):        # the two trees alternating
+            runs += [(f"base, seed {seeds[k]}", base, seeds[k])] if k < len(seeds) else []
+            runs += [(f"head, seed {head_seeds[k]}", REPO, head_seeds[k])] if k < len(head_seeds) else []
         res = {}
         for label, root, seed in runs:
             r = one(root, a.case, a.resolution, a.t_end, seed, a.eps, tmp / label.replace(", ", "-").replace(" ", ""),
@@ -103,22 +111,42 @@ def main(argv=None):
             res[label] = r
             print(f"{label}: {r['status']}, {r['steps']} steps, {r['wall']:.1f} s", flush=True)
         keys = sorted(set().union(*(flat(r["errors"]).keys() for r in res.values())))
-        labels = [lab for lab, _, _ in runs]
+        base_labels = [lab for lab, _, _ in runs if lab.startswith("base")]
+        head_labels = [lab for lab, _, _ in runs if lab.startswith("head")]
+        nb = len(base_labels)
         lines = [f"`python validation/rounding_spread.py --case {a.case} --scheme {a.scheme} "
-                 f"--resolution {a.resolution} --t-end {a.t_end} "
-                 f"--base {a.base} --seeds {a.seeds} --eps {a.eps}`", "",
-                 "| measure | " + " | ".join(labels) + " | verdict |", "|---" * (len(labels) + 2) + "|"]
+                 f"--resolution {a.resolution} --t-end {a.t_end} --base {a.base} --seeds '{a.seeds}' "
+                 f"--head-seeds '{a.head_seeds}' --eps {a.eps}`", ""]
+        if seeds:
+            lines += [f"{nb} base runs (unperturbed and {len(seeds)} seeds), {len(head_labels)} runs of this tree. "
+                      f"A run of the same distribution falls inside the range of {nb} runs with probability "
+                      f"(n - 1) / (n + 1) = {(nb - 1) / (nb + 1):.2f}.", "",
+                      "| measure | base min | base median | base max | this tree | inside (or equal to "
+                      f"{a.digits} digits) |",
+                      "|---|---|---|---|---|---|"]
+        else:
+            lines += ["| measure | base | this tree | verdict |", "|---|---|---|---|"]
+        inside_total = 0
         for k in keys:
-            vals = {lab: flat(res[lab]["errors"]).get(k, float("nan")) for lab in labels}
-            ref = [vals[lab] for lab in labels if lab != "head"]
-            ref = [v for v in ref if not math.isnan(v)]
-            h = vals["head"]
-            if seeds and ref:
-                lo, hi = min(ref), max(ref)
-                verdict = "inside" if lo <= h <= hi else f"outside [{lo:.4g}, {hi:.4g}]"
+            bv = [flat(res[lab]["errors"]).get(k, float("nan")) for lab in base_labels]
+            bv = [v for v in bv if not math.isnan(v)]
+            hv = [flat(res[lab]["errors"]).get(k, float("nan")) for lab in head_labels]
+            if seeds and bv:
+                lo, hi = min(bv), max(bv)
+                # inside the range, or equal to --digits digits to one of the base runs (a range of width 0)
+                n_in = sum(lo <= h <= hi or any(same_digits(h, v, a.digits) for v in bv) for h in hv)
+                inside_total += n_in
+                med = statistics.median(bv)
+                lines.append(f"| {k} | {lo:.4g} | {med:.4g} | {hi:.4g} | " + ", ".join(f"{h:.4g}" for h in hv)
+                             + f" | {n_in}/{len(hv)} |")
             else:
-                verdict = "equal" if same_digits(h, vals["base"], a.digits) else f"differs at {a.digits} digits"
-            lines.append(f"| {k} | " + " | ".join(f"{vals[lab]:.6g}" for lab in labels) + f" | {verdict} |")
+                h, b0 = hv[0], flat(res["base"]["errors"]).get(k, float("nan"))
+                verdict = "equal" if same_digits(h, b0, a.digits) else f"differs at {a.digits} digits"
+                lines.append(f"| {k} | {b0:.6g} | {h:.6g} | {verdict} |")
+        if seeds:
+            n_all = len(keys) * len(head_labels)
+            lines += ["", f"Inside: {inside_total} of {n_all} ({inside_total / max(n_all, 1):.2f}; expected "
+                      f"{(nb - 1) / (nb + 1):.2f} for runs of one distribution)."]
         text = "\n".join(lines)
         print(text)
         if a.out:
