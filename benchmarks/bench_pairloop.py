@@ -1,7 +1,7 @@
 """The pair-loop micro-benchmark: RATES and the Antuono density gradient alone, ns per stored neighbour pair.
 
 A square patch of 2D water (``--n`` x ``--n`` particles, default 95 x 95 = 9,025) on a lattice jittered by
-``--jitter`` dx (uniform, seed 0), cubic spline, h = 1.3 dx, WCSPH's Verlet skin (0.2 of the support), no
+``--jitter`` dx (uniform, seed 0), cubic spline, h = 1.3 dx, a Verlet skin of ``--skin`` of the support (0.2, the issue's setting, in both trees), no
 walls, the dam break's terms (gravity, Monaghan-Cleary viscosity nu = 1e-6 m^2/s, artificial viscosity
 alpha = 0.02, Antuono delta-SPH delta = 0.1, c0 = 10 m/s), density 1 % perturbed and small random
 velocities, so every term of the fluid-fluid body is live.  The WCSPH scheme is built from the public
@@ -11,7 +11,7 @@ benchmarks/bench_passes.py wraps them) timed: the minimum per pass, ns per store
 With ``--base REF`` the same script runs in a git worktree of REF and in this tree, alternating
 (``--rounds``), each a fresh process (warm numba caches: a first untimed call compiles).
 
-    python benchmarks/bench_pairloop.py [--n 95] [--calls 15] [--threads 1] [--base REF --rounds 3]
+    python benchmarks/bench_pairloop.py [--n 95] [--calls 15] [--threads 1] [--skin 0.2] [--base REF --rounds 3]
 """
 import argparse
 import json
@@ -26,7 +26,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 
 
-def measure(n, jitter, calls):
+def measure(n, jitter, calls, skin):
     """{pass: min seconds}, stored pairs, fluid rows: the two passes of ``calls`` calls of ``sim.rates``."""
     import numpy as np
     from consph.schemes import get_scheme
@@ -45,7 +45,7 @@ def measure(n, jitter, calls):
     pa = s.particles
     pa.x[:] += jitter * dx * rng.uniform(-1.0, 1.0, pa.x.shape)
     pa.v[:] = 0.01 * rng.standard_normal(pa.v.shape)
-    sim = get_scheme("wcsph")(s, W.WCSPHParams(c0=10.0))
+    sim = get_scheme("wcsph")(s, W.WCSPHParams(c0=10.0, skin=skin))
     sim.rho[:] = 1000.0 * (1.0 + 0.01 * rng.standard_normal(sim.rho.shape))
     f, drho = np.zeros_like(sim.f), np.zeros_like(sim.drho)
     best = {}
@@ -71,14 +71,14 @@ def measure(n, jitter, calls):
 
 
 def worker(a):
-    t, nnz, nf = measure(a.n, a.jitter, a.calls)
+    t, nnz, nf = measure(a.n, a.jitter, a.calls, a.skin)
     print(json.dumps({"times": t, "pairs": nnz, "rows": nf}))
 
 
 def run_tree(tree, a):
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS=str(a.threads), OMP_NUM_THREADS="1")
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--n", str(a.n), "--jitter", str(a.jitter),
-           "--calls", str(a.calls)]
+           "--calls", str(a.calls), "--skin", str(a.skin)]
     p = subprocess.run(cmd, env=env, cwd=str(tree), capture_output=True, text=True)
     if p.returncode != 0:
         raise SystemExit(f"bench_pairloop failed in {tree}:\n{p.stderr[-3000:]}")
@@ -91,6 +91,7 @@ def main(argv=None):
     ap.add_argument("--jitter", type=float, default=0.1)
     ap.add_argument("--calls", type=int, default=15)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--skin", type=float, default=0.2, help="Verlet skin, fraction of the support")
     ap.add_argument("--base", default=None, help="a commit to alternate with this tree (a git worktree)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)

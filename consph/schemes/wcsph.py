@@ -43,7 +43,7 @@ class WCSPHParams(StepParams):
     """
     c0: float
     gamma: float = 7.0
-    skin: float = 0.2
+    skin: float = 0.15
     p_background: float = 0.0
 
     def __post_init__(self):

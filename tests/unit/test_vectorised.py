@@ -1,6 +1,7 @@
 """The pair loops stay vectorised: on an AVX2 host the compiled RATES, density-gradient and wall-extrapolation
-loops contain packed double-precision square roots and divisions on 256-bit registers, which only a vectorised
-pair body has (each pair takes one sqrt and one division; a scalar loop uses vsqrtsd / vdivsd).
+loops contain packed double-precision square roots and divisions on 256-bit (ymm) or, where LLVM picks 8 lanes
+(AVX-512 hosts such as znver5), 512-bit (zmm) registers, which only a vectorised pair body has (each pair takes
+one sqrt and one division; a scalar loop uses vsqrtsd / vdivsd on xmm).
 
 Each loop is recompiled without the disk cache (numba cannot inspect cached code) for a small dam-break-like
 scene with every term of the 2D dam break (pressure, viscosity, artificial viscosity, Antuono diffusion, walls,
@@ -33,7 +34,7 @@ def _scene():
 
 
 def _packed(asm, op):
-    return len(re.findall(rf"\b{op}\s[^\n]*%ymm", asm))
+    return len(re.findall(rf"\b{op}\s[^\n]*%[yz]mm", asm))
 
 
 @pytest.mark.parametrize("module, name", [(rates, "_rates"), (rates, "_density_gradient"),
