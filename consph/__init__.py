@@ -5,4 +5,11 @@ compressible predictor-corrector (:mod:`consph.schemes.wcsph`) and the constrain
 (:mod:`consph.schemes.constrained`, a family of formulations).  Start with :func:`consph.run.simulate.run_case` or the
 ``consph`` command line.
 """
+import os as _os
+
 __version__ = "0.1.0"
+
+# numba's OpenMP workers (GNU libgomp, ACTIVE by default) spin after each parallel region and take the core
+# from consph.sph.loops.over_rows' row blocks: two threads ran no faster than one (docs/decisions.md,
+# "Vectorised pair loops"); set before numba starts its threads, a value of the user's own kept
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
