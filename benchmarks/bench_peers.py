@@ -40,12 +40,16 @@ import sys
 import tempfile
 from pathlib import Path
 
+# the environment this script was started with, before importing consph sets OMP_WAIT_POLICY: the peers and
+# --base trees run as a user would start them, our tree sets its own
+LAUNCH_ENV = dict(os.environ)
+
 HERE = Path(__file__).resolve().parent
 SHARED = HERE / "peers"                 # the install script and the peers' drivers
 
 
 def env_threads(n):
-    return dict(os.environ, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
+    return dict(LAUNCH_ENV, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
 
 
 def consph(t_end, threads, work, extra=(), tree=None):

@@ -35,13 +35,17 @@ import sys
 import tempfile
 from pathlib import Path
 
+# the environment this script was started with, before importing consph sets OMP_WAIT_POLICY: the peers and
+# --base trees run as a user would start them, our tree sets its own
+LAUNCH_ENV = dict(os.environ)
+
 import numpy as np
 
 from consph.sph.neighbours import Box, build
 
 
 def env_threads(n):
-    return dict(os.environ, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
+    return dict(LAUNCH_ENV, NUMBA_NUM_THREADS=str(n), OMP_NUM_THREADS=str(n))
 
 
 def pairs_per_fluid(x, nf, radius):
