@@ -33,6 +33,8 @@ VARIANTS = {
     "projection": ("constrained", {"formulation": "projection"}),
     "spook": ("constrained", {"formulation": "spook"}),
     "spook-wall-rows": ("constrained", {"formulation": "spook", "spook_walls": "constraints"}),
+    "df": ("constrained", {"formulation": "df"}),
+    "df_trapezoidal": ("constrained", {"formulation": "df_trapezoidal"}),
 }
 
 
@@ -96,7 +98,10 @@ def main(argv=None):
             cs = ms[-1].get("constraint_solver") or {}
             row = dict(case=a.case, N=N, variant=n, status=ms[-1]["status"], wall_s=wall, ratio=wall / base,
                        steps=ms[-1]["n_steps"], iters_per_step=cs.get("vel_iters_per_step"),
-                       gn_per_step=cs.get("gn_iters_per_step"), guards=cs.get("guards"), **measures(a.case, ms[-1]))
+                       gn_per_step=cs.get("gn_iters_per_step"), guards=cs.get("guards"),
+                       dens_sweeps_per_step=cs.get("dens_sweeps_per_step"),
+                       compression_mean=(ms[-1].get("compression") or {}).get("mean"),
+                       compression_max=(ms[-1].get("compression") or {}).get("max"), **measures(a.case, ms[-1]))
             if a.reference:
                 row["front_rms_rel_reference"], row["front_max_rel_reference"] = front_against(
                     os.path.join(a.out, f"{a.case}_{N}", f"{n}_{a.repeats - 1}"), a.reference)

@@ -40,6 +40,11 @@ RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t
                    overrides={"formulation": "spook", "vtk_every": 8}), 7, True),
     "spook-sorted": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
                           overrides={"formulation": "spook", "order": "cell", "vtk_every": 8}), 7, True),
+    # the df formulation (issue 30): both solves' warm starts are state, also across re-sorts; the trapezoidal update
+    "df-sorted": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                       overrides={"formulation": "df", "order": "cell", "vtk_every": 8}), 7, True),
+    "df-trapezoidal": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                            overrides={"formulation": "df_trapezoidal", "vtk_every": 8}), 7, True),
     # a piston (a body with a prescribed motion, issue 16): its phase is the time, restored with it
     "wavemaker": (dict(case="wavemaker", scheme="wcsph", resolution=4, t_end=0.3, overrides={"vtk_every": 50}),
                   60, True),

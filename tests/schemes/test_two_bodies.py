@@ -62,7 +62,12 @@ def test_two_bodies_step_with_every_formulation(layout, formulation):
     y0 = sim.x[:nf, 1].copy()
     for _ in range(15):
         sim.step(sim.stable_dt())
-    assert sim.solver.stats["max_residual"] <= (sim.params.tol if formulation != "spook" else 0.05)
+    # each formulation within its own compression bound (Constrained.compression_bound)
+    comp = sim.compression()
+    for measure, bound in sim.compression_bound().items():
+        assert comp[measure] <= bound, (formulation, measure, comp[measure], bound)
+    if formulation == "projection":
+        assert sim.solver.stats["max_residual"] <= sim.params.tol
     # the drops fall freely (their particles' constraint impulses are internal: momentum -m g t), the pool
     # stays put
     assert np.all(np.isfinite(sim.x)) and sim.t > 0.05
@@ -85,6 +90,9 @@ def test_drop_falls_into_the_pool(formulation):
         sim.step(sim.stable_dt())
         if formulation == "projection":
             assert sim.last["residual_after"] <= sim.params.tol
+    comp = sim.compression()
+    for measure, bound in sim.compression_bound().items():
+        assert comp[measure] <= bound, (formulation, measure, comp[measure], bound)
     assert np.all(np.isfinite(sim.x[:nf]))
     assert sim.x[:nf, 0].min() > 0.0 and sim.x[:nf, 0].max() < 1.0 and sim.x[:nf, 1].min() > 0.0
     pool_top = 1.0 / 3.0

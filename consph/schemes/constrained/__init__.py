@@ -10,4 +10,6 @@ from consph.registry import Registry
 FORMULATIONS = Registry("formulation", {
     "projection": "consph.schemes.constrained.projection:Projection",
     "spook": "consph.schemes.constrained.spook:Spook",
+    "df": "consph.schemes.constrained.df:DF",
+    "df_trapezoidal": "consph.schemes.constrained.df:DFTrapezoidal",
 })

@@ -49,6 +49,7 @@ from consph.schemes.params import StepParams, by_name
 from consph.sph.boundaries import extrapolate_walls, wall_pressure
 from consph.sph.neighbours import VerletList
 from consph.sph.rates import fluid_rates, viscous_eigenvalue
+from consph.sph.shifting import shift
 from consph.sph.terms import DensityDiffusion, FreeSurface, RatesContext, Shifting, Walls, pack_rates
 
 
@@ -62,7 +63,7 @@ class Constrained(Scheme):
     """
 
     name = "constrained"
-    STATE = (("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind", "ids", "t", "n_steps")
+    STATE = (("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind", "ids", "t", "n_steps", "compression_run")
              + tuple("solver." + n for n in ConstraintSolver.STATE))
     SCRATCH = ("_f_new", "_drho", "_tmp", "wall_acc")
     ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
@@ -71,6 +72,7 @@ class Constrained(Scheme):
     MEMORY = (482.0, 25.0)
     RECORD_COLUMNS = ("step", "t", "dt", "residual_before", "residual_after", "gn_iters", "cg_iters", "vel_iters",
                       "active", "solve_s")
+    CARRIES_LAM = True     # f carries the constraint force of lam (RATES computes it); False: RATES without it
 
     @classmethod
     def default_skin(cls):
@@ -103,6 +105,7 @@ class Constrained(Scheme):
         self.nf = nf = pa.n_fluid
         self.init_rows(pa.n, params.order)
         self.t, self.n_steps = 0.0, 0
+        self.compression_run = dict(steps=0, mean_sum=0.0, max=0.0)
         self.init_bodies()
         self.space = scene.pair_space()
         has_fs = scene.has(FreeSurface)
@@ -129,7 +132,7 @@ class Constrained(Scheme):
         # constraint force of lam
         speed = params.av_speed if params.av_speed is not None else 10.0 * scene.u_ref
         self.terms = pack_rates(scene, RatesContext(self.rho0, speed, nf, scene.dim, applies_diffusion=False),
-                                constraint=self.lam)
+                                constraint=self.lam if self.CARRIES_LAM else None)
         self.walls = scene.has(Walls)
         self.shifting = scene.term(Shifting)
         self.vg = self.v.copy()
@@ -194,14 +197,44 @@ class Constrained(Scheme):
                                c0=None, vmax=vmax, u_ref=self.scene.u_ref)
 
     # ------------------------------------------------------------------ the step
+    def end_step(self, dt):
+        """A step's end after its position update: the bodies with a prescribed motion at t^{n+1}, the scene's particle
+        shifting on r^{n+1} if declared (Lind et al. 2012; consph.sph.shifting), the clock."""
+        s, nf = self.scene, self.nf
+        self.move_bodies(self.t + dt)
+        if self.shifting is not None:
+            shift(nf, self.space, self.neighbours.nl, self.x, self.v, self.rho, self.m, self.shifting.A, dt,
+                  self._tmp, self._f_new, self._drho, self.shifting.speed(s.u_ref), self.shifting.ale)
+        self.t += dt
+        self.n_steps += 1
+
     @abc.abstractmethod
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (the formulation's)."""
 
     def check(self):
-        """The step's state checks (consph.schemes.diagnostics.check_state): max |rho/rho0 - 1| over fluid."""
-        return check_state(self.x, self.v, self.rho, self.nf, self.scene.box, self.rho0,
-                           self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
+        """The step's state checks (consph.schemes.diagnostics.check_state): max |rho/rho0 - 1| over fluid; the
+        step's compression is added to the run's (:meth:`compression`)."""
+        err = check_state(self.x, self.v, self.rho, self.nf, self.scene.box, self.rho0,
+                          self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
+        sigma = self.rho[:self.nf] / self.rho0 - 1.0
+        comp = np.maximum(sigma, 0.0) if self.unilateral else np.abs(sigma)
+        run = self.compression_run
+        run["steps"] += 1
+        run["mean_sum"] += float(comp.mean())
+        run["max"] = max(run["max"], float(comp.max()))
+        return err
+
+    def compression(self):
+        """The run's compression of the fluid rows' summation density at the step checks: ``mean`` over the steps
+        of the mean over the rows, and ``max`` over both, of sigma^+ with a free surface (a kernel deficit at the
+        surface is no compression), |sigma| without one (dimensionless)."""
+        run = self.compression_run
+        return dict(mean=run["mean_sum"] / max(run["steps"], 1), max=run["max"])
+
+    @abc.abstractmethod
+    def compression_bound(self):
+        """The compression (:meth:`compression`'s ``mean`` and/or ``max``) the formulation keeps, by its own rule."""
 
     # ------------------------------------------------------------------ outputs
     def pressure(self):
@@ -234,7 +267,8 @@ class Constrained(Scheme):
         st = self.solver.stats
         return {"constraint_solver": dict(st, gn_iters_per_step=st["gn_iters"] / n, cg_iters_per_step=st["cg_iters"] / n,
                                           vel_iters_per_step=st["vel_iters"] / n,
-                                          mprgp_expansions_undone=self.solver.mprgp_cache.get("undone", 0))}
+                                          mprgp_expansions_undone=self.solver.mprgp_cache.get("undone", 0)),
+                "compression": self.compression()}
 
 
 __all__ = ["Constrained", "ConstrainedParams"]

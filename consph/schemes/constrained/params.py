@@ -82,7 +82,7 @@ class ConstrainedOptions:
     compliance : [0, 0.1], eps_c / mean(diag A) of the velocity solve, on the total multiplier
     proximal : [0, 0.1], eps_p / mean(diag A) of the velocity solve, on its increment (one
         proximal-point iteration per step, Rockafellar 1976); default 3e-4
-    formulation : a name of consph.schemes.constrained.FORMULATIONS ("projection", default; "spook")
+    formulation : a name of consph.schemes.constrained.FORMULATIONS ("projection", default; "spook"; "df", "df_trapezoidal")
     cg_fraction : (0, 1], the inner position solves stop at max |linear residual| <= cg_fraction tol
     vel_fraction : (0, 1], the velocity solve's tolerance on (dt/2) |J v''| is vel_fraction tol
     drift_gain : [0, 2], the fraction of a compression beyond tol / 2 that the unilateral velocity solve
@@ -94,6 +94,9 @@ class ConstrainedOptions:
         default: lam_w from the Adami et al. 2012 extrapolation of the fluid pressure, the fluid rows alone
         solved; "constraints": with a free surface the wall rows are constraint rows, as in projection,
         the one setting that took spook past the 3D dam break's wall-penetration check, at 3x the step cost)
+    df_tol : [0, 0.1], formulations "df" and "df_trapezoidal": the density solve stops at a mean predicted
+        compression <= df_tol (DFSPH's default 0.01 %: 1e-4), the divergence solve at a mean dt (J v)^+ <= 10 df_tol
+        (DFSPH's ratio of its two defaults)
     """
     tol: float = 1e-3
     max_iter: int = 20
@@ -109,6 +112,7 @@ class ConstrainedOptions:
     spook_c_factor: float = 10.0
     spook_tau: float = 2.0
     spook_walls: str = "extrapolated"
+    df_tol: float = 1e-4
 
     def __post_init__(self):
         check_range("tol", self.tol, 1e-12, 0.1)
@@ -132,6 +136,7 @@ class ConstrainedOptions:
         check_range("spook_c_factor", self.spook_c_factor, 1.0, 1e4)
         check_range("spook_tau", self.spook_tau, 0.0, 100.0)
         SPOOK_WALLS.check(self.spook_walls)
+        check_range("df_tol", self.df_tol, 0.0, 0.1)
 
 
 @dataclass(frozen=True, kw_only=True)

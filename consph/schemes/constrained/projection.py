@@ -62,6 +62,10 @@ class Projection(Constrained):
 
     drift_band = 0.5        # the drift term's deadband, in units of tol (a retired --set name: docs/decisions.md)
 
+    def compression_bound(self):
+        """max <= tol: every step ends with the position projection's max |sigma| (sigma^+ with a free surface) <= tol."""
+        return dict(max=self.params.tol)
+
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid."""
         b = self.scene.box

@@ -51,7 +51,6 @@ from consph.schemes.integrate import advance
 from consph.sph.boundaries import wall_pressure
 from consph.sph.mls import mls_linear
 from consph.sph.rates import ramp_body
-from consph.sph.shifting import shift
 
 
 class Spook(Constrained):
@@ -60,6 +59,10 @@ class Spook(Constrained):
     # fixed values of retired settings (docs/decisions.md, 'One compliant, relaxed velocity-level solve per step')
     guard = 0.08            # a step starting with max sigma above it first projects the positions to guard / 2
     p_tol = 1e-3            # the solve's pressure error, in rho0 u_ref^2
+
+    def compression_bound(self):
+        """max <= guard: a step that starts beyond it first projects the positions to guard / 2."""
+        return dict(max=self.guard)
 
     def __init__(self, scene, params):
         super().__init__(scene, params)
@@ -143,13 +146,8 @@ class Spook(Constrained):
         self.solve(dt, self._tmp, sigma, nl, self.compliance(), prm.spook_tau, self.n_steps + 1, self.t + dt, guard)
         # 5. positions: r^{n+1} = r^n + dt v^{n+1} (moving walls with their velocity)
         advance(nf, dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
-        self.move_bodies(self.t + dt)            # bodies with a prescribed motion at t^{n+1}
-        # 5b. optional particle shifting on r^{n+1} (Lind et al. 2012; consph.sph.shifting)
-        if self.shifting is not None:
-            shift(nf, self.space, self.neighbours.nl, self.x, self.v, self.rho, self.m, self.shifting.A, dt,
-                  self._tmp, self._f_new, self._drho, self.shifting.speed(s.u_ref), self.shifting.ale)
-        self.t += dt
-        self.n_steps += 1
+        # 5b. the bodies at t^{n+1}, optional particle shifting on r^{n+1}, the clock (Constrained.end_step)
+        self.end_step(dt)
         return self.check()
 
     def solve(self, dt, vn, sigma, nl, eps, d, step, t, guard=None):

@@ -1,0 +1,331 @@
+"""The ``df`` formulation: a divergence solve and a density solve by relaxed Jacobi sweeps, DFSPH's structure.
+
+Bender & Koschier (2015, 2017) step incompressible SPH with two pressure solves per step, each a few
+relaxed Jacobi sweeps on the operator A = (dt^2/2) J M^-1 J^T of this family, stopped on the *mean*
+error.  From lam = 0 (or a warm start), k sweeps with 0 < omega mu <= 2 leave a mode of D^-1 A with a
+small eigenvalue mu at most k omega of its right-hand side, instead of the full rhs / mu a solve to a
+max-norm tolerance delivers: the near-null checkerboard band of A stays quiet.  One step:
+
+1. constraints at r^n: neighbour lists, summation density sigma^n = rho / rho0 - 1 (Ellero et al.
+   2007, Eq. 20), the operator's pair gradients and D = diag(A) at the step's dt; rows with fewer
+   neighbours than ``min_neighbours`` are left out of both solves (lam = 0; Bender & Koschier 2017,
+   Sec. 4.2: too few neighbours for a density estimate)
+2. DIVERGENCE  A lam_v = (dt/2) J v^n; v' = v^n - dt M^-1 J^T lam_v, so J v' = (2/dt) (rhs - A lam_v);
+               sweeps from lam_v = lam_v^{n-1} / 2 until mean (dt J v')^+ <= 10 df_tol, at least one
+               (Bender & Koschier 2017, Alg. 2)
+3. RATES       f' = f(r^n, v') without any pressure: the declared non-pressure terms
+4. free velocity v* = v' + dt f'
+5. DENSITY     the predicted sigma^{n+1} = s - q A lam_d with
+               symplectic (formulation ``df``): s = sigma^n + dt J v*, q = 2;
+               trapezoidal (``df_trapezoidal``; PySPH's SISPH update): s = sigma^n + (dt/2) J (v' + v*), q = 1;
+               A lam_d = s / q from lam_d = lam_d^{n-1} / 2 until mean sigma^{n+1 +} <= df_tol (free
+               surface; mean |sigma^{n+1}| without one), at least two sweeps (Bender & Koschier 2017, Alg. 3);
+               v^{n+1} = v* - dt M^-1 J^T lam_d
+6. positions   symplectic: r^{n+1} = r^n + dt v^{n+1}; trapezoidal: r^{n+1} = r^n + (dt/2) (v' + v^{n+1})
+               (6b: the scene's shifting, if declared)
+
+In the seed's form (v' = v + (2/dt) sum_j Omega_ij lam_j, r' = r + sum_j Omega_ij lam_j, Omega_ij =
+-(dt^2 / (2 m_i)) grad_i sigma_j): each solve's velocity change -dt M^-1 J^T lam is (2/dt) Omega lam
+exactly.  The trapezoidal position update moves r by (dt/2) of that velocity change, Omega lam: the
+seed's pair.  The symplectic update moves it by 2 Omega lam, the seed's form with the multiplier 2 lam
+on the positions.  The divergence solve moves no position.
+
+Free surface (the scene declares FreeSurface): every row is unilateral, lam >= 0 (a projected Jacobi
+sweep), and only compression counts in the stopping test.  Without one (cavity, channels, Taylor-Green)
+rows are equalities, with the mean removed where every axis is periodic.  Walls (``wall_rows``): with a free
+surface the walls are unilateral constraint rows, as in ``projection``: each wall row's multiplier pushes the
+fluid off with the wall's own pressure.  Wall rows whose diagonal is below 5 % of the fluid rows' median are
+left out: a wall row at the edge of the fluid, reached by a few pairs, took multipliers 10^3-10^4 times the
+fluid's in one Jacobi step and blew the dam break up.  Without wall rows (``wall_rows = False``, and always
+without a free surface) a fluid row's density sums over its wall neighbours and its own multiplier pushes it off
+the wall, once.  That is DFSPH's boundary term (1.0 p_i / rho_i^2 on Akinci et al. 2012's boundary particles in
+SPlisHSPlasH 2.19), and a fluid row next to a wall then carries about twice the hydrostatic multiplier; the still
+column sloshed (docs/decisions.md, 'df formulation').  Walls that are not rows report the pressure extrapolated
+from the fluid (Adami et al. 2012, Eq. 27).  The reported pressure is that of lam = lam_v + lam_d, the step's
+whole constraint impulse over dt.
+
+References
+----------
+- Bender, J. & Koschier, D. (2015), Divergence-free smoothed particle hydrodynamics, Proc. ACM
+  SIGGRAPH / Eurographics SCA, 147-155.
+- Bender, J. & Koschier, D. (2017), Divergence-free SPH for incompressible and viscous fluids, IEEE TVCG
+  23(3), 1193-1206 (Alg. 1-3; Sec. 4.2, the neighbour count).
+- Ellero, M., Serrano, M. & Espanol, P. (2007), J. Comput. Phys. 226, 1731-1752.
+- Akinci, N., Ihmsen, M., Akinci, G., Solenthaler, B. & Teschner, M. (2012), Versatile rigid-fluid
+  coupling for incompressible SPH, ACM TOG 31(4), 62.
+- Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
+- Chow, P.L. et al. / Muta, A., Ramachandran, P. & Negi, P. (2020), An efficient, open source, iterative ISPH
+  scheme, Comput. Phys. Commun. 255, 107283 (SISPH: the trapezoidal position update).
+"""
+import time
+
+import numpy as np
+from numba import njit
+
+from consph.schemes.constrained.base import Constrained
+from consph.schemes.constrained.constraints import j_pairs, minv_jt_pairs
+from consph.schemes.integrate import advance
+from consph.sph.rates import ramp_body
+
+# the peer's neighbour count below which a row is left out (SPlisHSPlasH 2.19, DFSPH: 7 in 2D, 20 in 3D), for its
+# support of two particle spacings; scaled to this scene's support by the volume ratio (``min_neighbours``)
+PEER_MIN_NEIGHBOURS = {2: 7, 3: 20}
+PEER_SUPPORT_DX = 2.0
+
+
+@njit(cache=True)
+def _residual(nc, nmove, gptr, gidx, gvec, m, coef, project, b, x, tmp, ax, r):
+    """r = b - A x (nc,), A x = coef J M^-1 J^T x into ``ax`` (the mean removed if ``project``), from the pair
+    gradients (consph.schemes.constrained.operator)."""
+    minv_jt_pairs(nmove, nc, gptr, gidx, gvec, m, x, tmp)
+    j_pairs(nc, nmove, gptr, gidx, gvec, m, tmp, ax)
+    s = 0.0
+    for j in range(nc):
+        ax[j] *= coef
+        s += ax[j]
+    if project:
+        s /= nc
+        for j in range(nc):
+            ax[j] -= s
+    for j in range(nc):
+        r[j] = b[j] - ax[j]
+
+
+@njit(cache=True)
+def _sweep(x, r, inv_d, lo, omega):
+    """One relaxed Jacobi sweep x <- max(x + omega D^-1 r, lo) in place; rows with inv_d = 0 stay at 0."""
+    for j in range(x.size):
+        x[j] = max(x[j] + omega * r[j] * inv_d[j], lo[j]) if inv_d[j] > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _mean_error(r, q, inv_d, one_sided):
+    """The mean over the rows solved (inv_d > 0) of (q r)^+ (``one_sided``) or |q r|."""
+    s = 0.0
+    n = 0
+    for j in range(r.size):
+        if inv_d[j] > 0.0:
+            e = q * r[j]
+            s += max(e, 0.0) if one_sided else abs(e)
+            n += 1
+    return s / max(n, 1)
+
+
+class DF(Constrained):
+    """The ``df`` formulation (module docstring); the base's state, outputs and checkpoints."""
+
+    CARRIES_LAM = False       # RATES computes the non-pressure terms only: the solves find the whole multipliers
+    STATE = Constrained.STATE + ("lam_div", "df_stats")
+    ROWS = Constrained.ROWS + ("lam_div",)
+    SCRATCH = Constrained.SCRATCH + ("_v0", "_b", "_r", "_ax", "_inv_d", "_lo", "_jv", "_rv")
+    RECORD_COLUMNS = ("step", "t", "dt", "div_sweeps", "dens_sweeps", "div_error", "dens_error",
+                      "sigma_mean", "compression_max", "solve_s")
+    trapezoidal = False       # the position update: symplectic Euler (DFTrapezoidal: the trapezoidal rule)
+    min_div_sweeps = 1        # Bender & Koschier 2017, Alg. 2: at least one divergence sweep
+    min_dens_sweeps = 2       # Alg. 3: at least two density sweeps
+    omega = 0.5               # the Jacobi relaxation (SPlisHSPlasH 2.19, TimeStepDFSPH.cpp)
+    max_sweeps = 100          # each solve's sweep limit (SPlisHSPlasH 2.19's maxIterations, maxIterationsV)
+    div_tol_factor = 10.0     # the divergence solve's tolerance, in df_tol (DFSPH's defaults 0.1 % and 0.01 %)
+    min_neighbours_given = None   # None: the peer's count scaled to the support (resolve_min_neighbours)
+    warm = 0.5               # the warm start: this fraction of each solve's last multipliers (Bender & Koschier 2017)
+    guard = 0.08              # a step starting with max sigma above it first projects the positions (spook's guard)
+    power_every = 200         # steps between two estimates of lambda_max(D^-1 A) (and the first step)
+    stable_margin = 1.8       # the sweeps' relaxation is min(omega, stable_margin / lambda_max): omega mu <= 2 on every
+    # mode with a margin for the power iteration's estimate from below (dam break 3.3-5.5, Taylor-Green's Wendland 5.6)
+
+    def __init__(self, scene, params):
+        super().__init__(scene, params)
+        nf, nc = self.nf, self.nc
+        self.lam_div = np.zeros(nc)                 # lam_v of the last step (its warm start)
+        self._v0 = np.zeros_like(self.v)            # v' (the trapezoidal update's start velocity)
+        self._b, self._r, self._ax = np.zeros(nc), np.zeros(nc), np.zeros(nc)
+        self._inv_d, self._lo = np.zeros(nc), np.zeros(nc)
+        self._jv, self._rv = np.zeros(nc), np.zeros(nc)
+        self.min_neighbours = self.resolve_min_neighbours()
+        self.df_stats = dict(div_sweeps=0, dens_sweeps=0, div_max=0, dens_max=0, unconverged=0, sigma_mean_sum=0.0,
+                             sigma_max=0.0, lambda_max=0.0, left_out=0, guards=0)
+
+    def compression_bound(self):
+        """mean <= 10 df_tol: each density solve stops at a mean predicted compression <= df_tol, and the next step's
+        summation density adds the linearisation's error (measured: docs/decisions.md, 'df formulation'); max <= guard:
+        a step that starts beyond it first projects the positions."""
+        return dict(mean=10.0 * self.params.df_tol, max=self.guard)
+
+    wall_rows = True          # with a free surface the walls are unilateral constraint rows too, as projection's
+    # (False: the fluid rows alone, DFSPH's boundary term)
+    # (measured: docs/decisions.md, 'df formulation')
+    wall_d_min = 0.05         # wall rows with D below this fraction of the fluid rows' median D are left out
+
+    def constraint_rows(self, n, nf):
+        """Constrained.constraint_rows (with a free surface the wall rows too), or the fluid rows alone."""
+        return super().constraint_rows(n, nf) if self.wall_rows else nf
+
+    def resolve_min_neighbours(self):
+        """``min_neighbours_given``, or (None) the peer's count scaled by the support's volume in particle spacings:
+        round(n_peer (support / (2 dx))^dim), n_peer 7 (2D) or 20 (3D)."""
+        s = self.scene
+        if self.min_neighbours_given is not None:
+            return int(self.min_neighbours_given)
+        ratio = s.kernel.support * s.h / (PEER_SUPPORT_DX * s.dx)
+        return int(round(PEER_MIN_NEIGHBOURS[s.dim] * ratio ** s.dim))
+
+    # ------------------------------------------------------------------ the step
+    def step(self, dt):
+        """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
+        s, b, prm, nf, nc = self.scene, self.scene.box, self.params, self.nf, self.nc
+        t0 = time.perf_counter()
+        sv = self.solver
+        # 1. the constraints at r^n: sigma^n (summation density), the operator A = (dt^2/2) J M^-1 J^T and D, with
+        #    J v^n from the operator's pass; rows with too few neighbours left out
+        nl = self.neighbour_lists()
+        sv.summation_density(nl, self.rho)
+        sigma = self.rho[:nc] / self.rho0 - 1.0
+        sv.begin(self.x)
+        if sv.residual(sigma) > self.guard:
+            # guard (spook's): a step starting beyond it first projects the positions to guard / 2, Gauss-Newton on the
+            # summation density (the linearised solves below miss a large compression: Taylor-Green at cfl 0.25)
+            sv.project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1, self.t,
+                                 tol=0.5 * self.guard)
+            nl = self.neighbours.nl
+            sigma = self.rho[:nc] / self.rho0 - 1.0
+            self.df_stats["guards"] += 1
+            sv.begin(self.x)
+        op = sv.operator(nl, 0.5 * dt * dt, 0.0, eps=0.0, ju=(self.v, self._jv))
+        self._rows_solved(op, sv._counts)
+        if self.n_steps % self.power_every == 0:
+            self.df_stats["lambda_max"] = self.lambda_max(op)
+        one_sided = self.unilateral
+        # the warm starts: half of each solve's last multipliers (lam holds lam_v + lam_d of the last step)
+        lam_d = self.lam[:nc]
+        lam_d -= self.lam_div
+        lam_d *= self.warm
+        self.lam_div *= self.warm
+        # 2. DIVERGENCE: A lam_v = (dt/2) J v^n; v' = v^n - dt M^-1 J^T lam_v, J v' = (2/dt) (its last residual)
+        self._b[:] = 0.5 * dt * self._jv
+        k_v, e_v = self.jacobi(op, self.lam_div, 2.0, self.div_tol_factor * prm.df_tol, self.min_div_sweeps, one_sided)
+        self.kick(dt, op, self.lam_div)
+        np.copyto(self._v0, self.v)
+        np.copyto(self._rv, self._r)
+        # 3. RATES: f' = f(r^n, v') of the non-pressure terms, the body force at t^n
+        ramp_body(s, self.terms.body, self.t)
+        self.rates(self.f)
+        # 4. free velocity v* = v' + dt f'
+        self.v[:nf] += dt * self.f
+        # 5. DENSITY: A lam_d = s / q; symplectic s = sigma + dt J v*, q = 2; trapezoidal s = sigma + (dt/2) J (v' + v*),
+        #    q = 1; v^{n+1} = v* - dt M^-1 J^T lam_d
+        trapezoidal = self.trapezoidal
+        j_pairs(nc, nf, op.gptr, op.gidx, op.gvec, self.m, self.v, self._jv)
+        if trapezoidal:
+            self._b[:] = sigma + 0.5 * dt * self._jv + self._rv
+            q = 1.0
+        else:
+            self._b[:] = 0.5 * (sigma + dt * self._jv)
+            q = 2.0
+        k_d, e_d = self.jacobi(op, lam_d, q, prm.df_tol, self.min_dens_sweeps, one_sided)
+        self.kick(dt, op, lam_d)
+        lam_d += self.lam_div                       # lam = lam_v + lam_d: the step's whole constraint impulse / dt
+        # 6. positions: symplectic r^{n+1} = r^n + dt v^{n+1}; trapezoidal r^n + (dt/2) (v' + v^{n+1})
+        if trapezoidal:
+            advance(nf, 0.5 * dt, self.x, self._v0, self.kind, b.lo, b.length, b.periodic)
+            advance(nf, 0.5 * dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
+        else:
+            advance(nf, dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
+        # 6b. the bodies at t^{n+1}, optional particle shifting on r^{n+1}, the clock (Constrained.end_step)
+        self.end_step(dt)
+        self._record(dt, sigma, k_v, k_d, e_v, e_d, t0)
+        return self.check()
+
+    # ------------------------------------------------------------------ pieces
+    def _rows_solved(self, op, counts):
+        """1/D on the rows the solves take (0 on the rows left out: fewer pairs than min_neighbours, or D = 0), the
+        multipliers' lower bounds (0 with a free surface, else -inf)."""
+        d = op.diag
+        keep = d > 0.0
+        keep[:self.nf] &= counts[:self.nf] >= self.min_neighbours     # the rule is the fluid's
+        if self.nc > self.nf:
+            # wall rows: left out where their diagonal is below wall_d_min of the fluid rows' median (a wall row at the
+            # edge of the fluid, a few pairs deep: its Jacobi step omega r / D would be set by those few pairs)
+            keep[self.nf:] &= d[self.nf:] >= self.wall_d_min * float(np.median(d[:self.nf]))
+        self._inv_d[:] = 0.0
+        np.divide(1.0, d, out=self._inv_d, where=keep)
+        self._lo[:] = 0.0 if self.unilateral else -np.inf
+        self.df_stats["left_out"] = max(self.df_stats["left_out"], int(self.nc - np.count_nonzero(keep)))
+
+    def jacobi(self, op, x, q, tol, k_min, one_sided):
+        """Relaxed Jacobi sweeps on A x = self._b in place from x (``omega``; x >= 0 with a free surface) until the
+        mean error of the predicted constraint q (b - A x) is <= tol after at least ``k_min`` sweeps, or
+        ``max_sweeps``; returns (sweeps, final mean error)."""
+        a = (op.n_rows, op.n_moving, op.gptr, op.gidx, op.gvec, self.m, op.coef, op.project)
+        if op.project:
+            self._b -= self._b.mean()
+        x[self._inv_d == 0.0] = 0.0
+        np.maximum(x, self._lo, out=x)
+        _residual(*a, self._b, x, self._tmp, self._ax, self._r)
+        k = 0
+        err = _mean_error(self._r, q, self._inv_d, one_sided)
+        while (k < k_min or err > tol) and k < self.max_sweeps:
+            _sweep(x, self._r, self._inv_d, self._lo, self.relaxation())
+            _residual(*a, self._b, x, self._tmp, self._ax, self._r)
+            err = _mean_error(self._r, q, self._inv_d, one_sided)
+            k += 1
+        if err > tol:
+            self.df_stats["unconverged"] += 1
+        return k, err
+
+    def kick(self, dt, op, lam):
+        """v -= dt M^-1 J^T lam on the fluid rows: each solve's (2/dt) sum_j Omega_ij lam_j."""
+        minv_jt_pairs(self.nf, self.nc, op.gptr, op.gidx, op.gvec, self.m, lam, self._tmp)
+        self.v[:self.nf] -= dt * self._tmp
+
+    def relaxation(self):
+        """The sweeps' relaxation: omega, or less where the last lambda_max(D^-1 A) estimate asks (stable_margin)."""
+        lm = self.df_stats["lambda_max"]
+        return min(self.omega, self.stable_margin / lm) if lm > 0.0 else self.omega
+
+    def lambda_max(self, op, iters=30):
+        """lambda_max(D^-1 A) on the rows solved, by power iteration from a fixed start (Jacobi with omega is stable
+        on a mode mu only while omega mu <= 2)."""
+        rng = np.random.default_rng(0)
+        y = rng.standard_normal(self.nc) * (self._inv_d > 0.0)
+        lam = 0.0
+        for _ in range(iters):
+            n = float(np.linalg.norm(y))
+            if n == 0.0:
+                return 0.0
+            y /= n
+            _residual(op.n_rows, op.n_moving, op.gptr, op.gidx, op.gvec, self.m, op.coef, op.project,
+                      np.zeros(self.nc), y, self._tmp, self._ax, self._r)
+            z = self._ax * self._inv_d
+            lam = float(y @ z)
+            y = z
+        return lam
+
+    def _record(self, dt, sigma, k_v, k_d, e_v, e_d, t0):
+        st = self.df_stats
+        sf = sigma[:self.nf]
+        comp = np.maximum(sf, 0.0) if self.unilateral else np.abs(sf)
+        smean, smax = float(comp.mean()), float(comp.max())
+        st["div_sweeps"] += k_v
+        st["dens_sweeps"] += k_d
+        st["div_max"] = max(st["div_max"], k_v)
+        st["dens_max"] = max(st["dens_max"], k_d)
+        st["sigma_mean_sum"] += smean
+        st["sigma_max"] = max(st["sigma_max"], smax)
+        self.solver.last = dict(step=self.n_steps, t=self.t, dt=dt, div_sweeps=k_v, dens_sweeps=k_d, div_error=e_v,
+                                dens_error=e_d, sigma_mean=smean, compression_max=smax, solve_s=time.perf_counter() - t0)
+
+    def summary(self):
+        """The run's compression (Constrained.compression); sweeps per step of each solve, lambda_max(D^-1 A)."""
+        st, n = self.df_stats, max(self.n_steps, 1)
+        return {"compression": self.compression(), "constraint_solver": dict(div_sweeps_per_step=st["div_sweeps"] / n, dens_sweeps_per_step=st["dens_sweeps"] / n,
+                           div_sweeps_max=st["div_max"], dens_sweeps_max=st["dens_max"],
+                           unconverged_solves=st["unconverged"], mean_compression=st["sigma_mean_sum"] / n,
+                           max_compression=st["sigma_max"], lambda_max_DinvA=st["lambda_max"],
+                           relaxation=self.relaxation(), guards=st["guards"],
+                           min_neighbours=self.min_neighbours, rows_left_out_max=st["left_out"])}
+
+
+class DFTrapezoidal(DF):
+    """The ``df_trapezoidal`` formulation: ``df`` with the trapezoidal position update (module docstring, 5-6)."""
+
+    trapezoidal = True
