@@ -35,6 +35,7 @@ VARIANTS = {
     "spook-wall-rows": ("constrained", {"formulation": "spook", "spook_walls": "constraints"}),
     "df": ("constrained", {"formulation": "df"}),
     "df_trapezoidal": ("constrained", {"formulation": "df_trapezoidal"}),
+    "df_lps": ("constrained", {"formulation": "df_lps"}),
 }
 
 

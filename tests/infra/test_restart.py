@@ -45,6 +45,8 @@ RUNS = {   # run_case arguments; checkpoint interval K; whether to also extend t
                        overrides={"formulation": "df", "order": "cell", "vtk_every": 8}), 7, True),
     "df-trapezoidal": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
                             overrides={"formulation": "df_trapezoidal", "vtk_every": 8}), 7, True),
+    "df-lps": (dict(case="dam-break", scheme="constrained", resolution=8, t_end=0.1,
+                    overrides={"formulation": "df_lps", "vtk_every": 8}), 7, True),
     # a piston (a body with a prescribed motion, issue 16): its phase is the time, restored with it
     "wavemaker": (dict(case="wavemaker", scheme="wcsph", resolution=4, t_end=0.3, overrides={"vtk_every": 50}),
                   60, True),

@@ -172,3 +172,34 @@ def test_min_neighbours_scales_the_peer_count():
     sim = _df(still_column(8))
     sim.min_neighbours_given = 3
     assert sim.resolve_min_neighbours() == 3
+
+
+def test_lps_compliance_keeps_linear_multipliers_and_is_symmetric():
+    """df_lps's E = eps (I - S)^T W (I - S) on the still column's rows: E lam = 0 for a linear lam (the hydrostatic
+    field, exactly reproduced by the linear-MLS fit; rows whose fit is a Shepard average excepted), E symmetric
+    (x.E y = y.E x) and positive semidefinite on random vectors; a checkerboard lam is not in its null space."""
+    from consph.schemes.constrained.df import DFLPS, _lps_apply
+    sim = DFLPS(still_column(20), ConstrainedParams(formulation="df_lps"))
+    nl = sim.neighbours.update(sim.x)
+    sim.solver.summation_density(nl, sim.rho)
+    op = sim.solver.operator(nl, 0.5e-6, 0.0, eps=0.0)
+    sim._lps_build(nl, op)
+    nc = sim.nc
+    xs = sim.x[:nc]
+
+    def E(v):
+        out = np.zeros(nc)
+        _lps_apply(nc, *sim._lps, v, np.empty(nc), out)
+        return out
+    lin = 2.0 + 3.0 * xs[:, 0] - 5.0 * xs[:, 1]
+    eps = sim._lps[-1]
+    assert np.abs(E(lin)).max() <= 1e-9 * eps * np.abs(lin).max()
+    rng = np.random.default_rng(1)
+    a, b = rng.standard_normal(nc), rng.standard_normal(nc)
+    assert a @ E(b) == pytest.approx(b @ E(a), rel=1e-10)
+    assert a @ E(a) >= 0.0 and b @ E(b) >= 0.0
+    fluid = slice(0, sim.nf)
+    cb = np.zeros(nc)
+    ij = np.round(xs[fluid] / sim.scene.dx - 0.5).astype(int)
+    cb[fluid] = (-1.0) ** (ij[:, 0] + ij[:, 1])
+    assert cb @ E(cb) >= 0.5 * eps * float(cb @ (sim._lps[4] * cb))

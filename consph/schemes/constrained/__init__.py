@@ -12,4 +12,5 @@ FORMULATIONS = Registry("formulation", {
     "spook": "consph.schemes.constrained.spook:Spook",
     "df": "consph.schemes.constrained.df:DF",
     "df_trapezoidal": "consph.schemes.constrained.df:DFTrapezoidal",
+    "df_lps": "consph.schemes.constrained.df:DFLPS",
 })

@@ -44,6 +44,10 @@ column sloshed (docs/decisions.md, 'df formulation').  Walls that are not rows r
 from the fluid (Adami et al. 2012, Eq. 27).  The reported pressure is that of lam = lam_v + lam_d, the step's
 whole constraint impulse over dt.
 
+``df_lps`` (:class:`DFLPS`) adds a compliance to both solves' operator, A + E with E = eps (I - S)^T W (I - S):
+S the linear-MLS reproduction of lam, W = D / mean(D), eps = 1 / (m c_eq^2).  A linear lam (hydrostatics) is
+untouched; the particle-scale part of lam, the near-null band of A that the sweeps otherwise fill, is compliant.
+
 References
 ----------
 - Bender, J. & Koschier, D. (2015), Divergence-free smoothed particle hydrodynamics, Proc. ACM
@@ -54,6 +58,10 @@ References
 - Akinci, N., Ihmsen, M., Akinci, G., Solenthaler, B. & Teschner, M. (2012), Versatile rigid-fluid
   coupling for incompressible SPH, ACM TOG 31(4), 62.
 - Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
+- Becker, R. & Braack, M. (2001), A finite element pressure gradient stabilization for the Stokes equations
+  based on local projections, Calcolo 38, 173-199 (``df_lps``: the local projection stabilisation).
+- Dohrmann, C.R. & Bochev, P.B. (2004), A stabilized finite element method for the Stokes problem based on
+  polynomial pressure projections, Int. J. Numer. Meth. Fluids 46, 183-201.
 - Chow, P.L. et al. / Muta, A., Ramachandran, P. & Negi, P. (2020), An efficient, open source, iterative ISPH
   scheme, Comput. Phys. Commun. 255, 107283 (SISPH: the trapezoidal position update).
 """
@@ -65,6 +73,8 @@ from numba import njit
 from consph.schemes.constrained.base import Constrained
 from consph.schemes.constrained.constraints import j_pairs, minv_jt_pairs
 from consph.schemes.integrate import advance
+from consph.sph.kernels import kernel_id, w_q
+from consph.sph.neighbours import pair_delta
 from consph.sph.rates import ramp_body
 
 # the peer's neighbour count below which a row is left out (SPlisHSPlasH 2.19, DFSPH: 7 in 2D, 20 in 3D), for its
@@ -89,6 +99,97 @@ def _residual(nc, nmove, gptr, gidx, gvec, m, coef, project, b, x, tmp, ax, r):
             ax[j] -= s
     for j in range(nc):
         r[j] = b[j] - ax[j]
+
+
+@njit(cache=True)
+def _mls_weights(nc, tag, h, offsets, indices, x, images, s_self, s_vals):
+    """The linear-MLS reproduction operator S over the constraint rows (consph.sph.mls's fit, as a matrix):
+    (S lam)_i = s_self[i] lam_i + sum_q s_vals[q] lam_{indices[q]} over row i's list (columns k >= nc: 0).
+    S_ik = W_ik a_i . (1, (r_k - r_i) / h) with M_i a_i = e1, M_i the row's moment matrix; S lam = lam for a
+    linear lam.  A row too thin for a linear fit takes the Shepard average."""
+    nd = len(images)
+    nb = nd + 1
+    kid = kernel_id(tag)
+    inv_h = 1.0 / h
+    M = np.zeros((nb, nb))
+    e1 = np.zeros(nb)
+    phi = np.zeros(nb)
+    for i in range(nc):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1] if nd > 1 else 0.0
+        xi2 = x[i, 2] if nd > 2 else 0.0
+        M[:, :] = 0.0
+        W0 = w_q(kid, 0.0, nd)
+        M[0, 0] = W0
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            if k >= nc:
+                continue
+            r0, r1, r2, rsq = pair_delta(xi0, xi1, xi2, x, k, images)
+            W = w_q(kid, np.sqrt(rsq) * inv_h, nd)
+            phi[0] = 1.0
+            phi[1] = -r0 * inv_h
+            if nd > 1:
+                phi[2] = -r1 * inv_h
+            if nd > 2:
+                phi[3] = -r2 * inv_h
+            for a in range(nb):
+                for b in range(nb):
+                    M[a, b] += W * phi[a] * phi[b]
+        e1[:] = 0.0
+        e1[0] = 1.0
+        shepard = True
+        if abs(np.linalg.det(M)) > 1e-8 * M[0, 0] ** nb:
+            a_i = np.linalg.solve(M, e1)
+            shepard = False
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            if k >= nc:
+                s_vals[q] = 0.0
+                continue
+            r0, r1, r2, rsq = pair_delta(xi0, xi1, xi2, x, k, images)
+            W = w_q(kid, np.sqrt(rsq) * inv_h, nd)
+            if shepard:
+                s_vals[q] = W / M[0, 0]
+            else:
+                v = a_i[0] - a_i[1] * r0 * inv_h
+                if nd > 1:
+                    v -= a_i[2] * r1 * inv_h
+                if nd > 2:
+                    v -= a_i[3] * r2 * inv_h
+                s_vals[q] = W * v
+        s_self[i] = W0 / M[0, 0] if shepard else W0 * a_i[0]
+
+
+@njit(cache=True)
+def _lps_apply(nc, offsets, indices, s_self, s_vals, wgt, eps, x, y, out):
+    """out += eps (I - S)^T W (I - S) x (nc,), ``y`` (nc,) scratch; W = diag(wgt)."""
+    for i in range(nc):
+        v = x[i] - s_self[i] * x[i]
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            if k < nc:
+                v -= s_vals[q] * x[k]
+        y[i] = wgt[i] * v
+    for i in range(nc):
+        out[i] += eps * (y[i] - s_self[i] * y[i])
+    for i in range(nc):
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            if k < nc:
+                out[k] -= eps * s_vals[q] * y[i]
+
+
+@njit(cache=True)
+def _lps_diag(nc, offsets, indices, s_self, s_vals, wgt, eps, diag):
+    """diag += the diagonal of eps (I - S)^T W (I - S)."""
+    for i in range(nc):
+        diag[i] += eps * wgt[i] * (1.0 - s_self[i]) ** 2
+    for i in range(nc):
+        for q in range(offsets[i], offsets[i + 1]):
+            k = indices[q]
+            if k < nc:
+                diag[k] += eps * wgt[i] * s_vals[q] ** 2
 
 
 @njit(cache=True)
@@ -128,6 +229,7 @@ class DF(Constrained):
     div_tol_factor = 10.0     # the divergence solve's tolerance, in df_tol (DFSPH's defaults 0.1 % and 0.01 %)
     min_neighbours_given = None   # None: the peer's count scaled to the support (resolve_min_neighbours)
     warm = 0.5               # the warm start: this fraction of each solve's last multipliers (Bender & Koschier 2017)
+    lps_c_factor = None       # DFLPS: the LPS compliance's sound speed, in u_ref (None: no compliance)
     guard = 0.08              # a step starting with max sigma above it first projects the positions (spook's guard)
     power_every = 200         # steps between two estimates of lambda_max(D^-1 A) (and the first step)
     stable_margin = 1.8       # the sweeps' relaxation is min(omega, stable_margin / lambda_max): omega mu <= 2 on every
@@ -191,6 +293,7 @@ class DF(Constrained):
             self.df_stats["guards"] += 1
             sv.begin(self.x)
         op = sv.operator(nl, 0.5 * dt * dt, 0.0, eps=0.0, ju=(self.v, self._jv))
+        self._lps_build(nl, op)
         self._rows_solved(op, sv._counts)
         if self.n_steps % self.power_every == 0:
             self.df_stats["lambda_max"] = self.lambda_max(op)
@@ -261,11 +364,13 @@ class DF(Constrained):
         x[self._inv_d == 0.0] = 0.0
         np.maximum(x, self._lo, out=x)
         _residual(*a, self._b, x, self._tmp, self._ax, self._r)
+        self._residual_lps(x)
         k = 0
         err = _mean_error(self._r, q, self._inv_d, one_sided)
         while (k < k_min or err > tol) and k < self.max_sweeps:
             _sweep(x, self._r, self._inv_d, self._lo, self.relaxation())
             _residual(*a, self._b, x, self._tmp, self._ax, self._r)
+            self._residual_lps(x)
             err = _mean_error(self._r, q, self._inv_d, one_sided)
             k += 1
         if err > tol:
@@ -276,6 +381,30 @@ class DF(Constrained):
         """v -= dt M^-1 J^T lam on the fluid rows: each solve's (2/dt) sum_j Omega_ij lam_j."""
         minv_jt_pairs(self.nf, self.nc, op.gptr, op.gidx, op.gvec, self.m, lam, self._tmp)
         self.v[:self.nf] -= dt * self._tmp
+
+    def _lps_build(self, nl, op):
+        """With ``lps_c_factor``: S at these lists (consph.sph.mls's fit as a matrix), W = D / mean(D) and E's diagonal
+        added to op.diag; else nothing."""
+        self._lps = None
+        if self.lps_c_factor is None:
+            return
+        s, nc = self.scene, self.nc
+        x, im = nl.geometry()
+        s_self, s_vals = np.zeros(nc), np.zeros(nl.indices.shape[0])
+        _mls_weights(nc, s.kernel.tag, s.h, nl.offsets, nl.indices, x, im, s_self, s_vals)
+        d = op.diag.copy()
+        wgt = d / max(float(d[d > 0.0].mean()), 1e-300)
+        eps = 1.0 / (float(self.m[:nc].mean()) * (self.lps_c_factor * s.u_ref) ** 2)
+        _lps_diag(nc, nl.offsets, nl.indices, s_self, s_vals, wgt, eps, op.diag)
+        self._lps = (nl.offsets, nl.indices, s_self, s_vals, wgt, eps)
+
+    def _residual_lps(self, x):
+        """self._r -= E x (and self._ax += E x) with the LPS compliance, if built."""
+        if self._lps is not None:
+            e = np.zeros(self.nc)
+            _lps_apply(self.nc, *self._lps, x, np.empty(self.nc), e)
+            self._ax += e
+            self._r -= e
 
     def relaxation(self):
         """The sweeps' relaxation: omega, or less where the last lambda_max(D^-1 A) estimate asks (stable_margin)."""
@@ -329,3 +458,14 @@ class DFTrapezoidal(DF):
     """The ``df_trapezoidal`` formulation: ``df`` with the trapezoidal position update (module docstring, 5-6)."""
 
     trapezoidal = True
+
+
+class DFLPS(DF):
+    """The ``df_lps`` formulation: ``df`` with the local projection stabilisation's compliance on both solves,
+    A + E, E = eps (I - S)^T W (I - S) (Becker & Braack 2001; Dohrmann & Bochev 2004): S the linear-MLS reproduction
+    of lam over the constraint rows (consph.sph.mls's fit as a matrix), W = D / mean(D), eps = 1 / (m c_eq^2) with
+    c_eq = 10 u_ref (spook's compliance).  E leaves a linear lam untouched (hydrostatics) and makes the particle-scale
+    part of lam compliant: the near-null band of A that the sweeps otherwise fill (docs/decisions.md, 'df
+    formulation')."""
+
+    lps_c_factor = 10.0

@@ -82,7 +82,7 @@ class ConstrainedOptions:
     compliance : [0, 0.1], eps_c / mean(diag A) of the velocity solve, on the total multiplier
     proximal : [0, 0.1], eps_p / mean(diag A) of the velocity solve, on its increment (one
         proximal-point iteration per step, Rockafellar 1976); default 3e-4
-    formulation : a name of consph.schemes.constrained.FORMULATIONS ("projection", default; "spook"; "df", "df_trapezoidal")
+    formulation : a name of consph.schemes.constrained.FORMULATIONS ("projection", default; "spook"; "df", "df_trapezoidal", "df_lps")
     cg_fraction : (0, 1], the inner position solves stop at max |linear residual| <= cg_fraction tol
     vel_fraction : (0, 1], the velocity solve's tolerance on (dt/2) |J v''| is vel_fraction tol
     drift_gain : [0, 2], the fraction of a compression beyond tol / 2 that the unilateral velocity solve
@@ -94,7 +94,7 @@ class ConstrainedOptions:
         default: lam_w from the Adami et al. 2012 extrapolation of the fluid pressure, the fluid rows alone
         solved; "constraints": with a free surface the wall rows are constraint rows, as in projection,
         the one setting that took spook past the 3D dam break's wall-penetration check, at 3x the step cost)
-    df_tol : [0, 0.1], formulations "df" and "df_trapezoidal": the density solve stops at a mean predicted
+    df_tol : [0, 0.1], formulations "df", "df_trapezoidal" and "df_lps": the density solve stops at a mean predicted
         compression <= df_tol (DFSPH's default 0.01 %: 1e-4), the divergence solve at a mean dt (J v)^+ <= 10 df_tol
         (DFSPH's ratio of its two defaults)
     """
