@@ -23,7 +23,7 @@ min and median per code and end time, and our ratio to each peer (median over me
 same alternation: before and after a change, beside the peers.
 
 ``--ratios``: instead, the incompressible / WCSPH whole-run wall-time ratio within each code (issue 15),
-alternating, ``--repeats`` times: consph's constrained scheme (formulations projection and spook) over its
+alternating, ``--repeats`` times: consph's constrained scheme (formulations projection, spook, df, df_lps) over its
 WCSPH on the dam break at N = 40 to its end (metrics.json wall_time_s); PySPH's dam_break_2d with
 ``--scheme sisph`` over ``wcsph`` (dx = 0.03, t = 0.5 s, "Run took"); SPlisHSPlasH's DFSPH over its WCSPH
 (14,161 particles, t = 0.5 s, the run's wall time).
@@ -159,12 +159,10 @@ def splash_wall(peers, method, threads, work, tag="r00625", t_end=0.5):
 
 def ratios(a, have_pysph, have_splash):
     """The incompressible / WCSPH whole-run wall-time ratio of each code, runs alternating, medians."""
-    pairs = {"consph projection / WCSPH (dam break N = 40)": (
-                 lambda w: consph_wall("constrained", ["formulation=projection"], a.threads, w),
-                 lambda w: consph_wall("wcsph", [], a.threads, w)),
-             "consph spook / WCSPH (dam break N = 40)": (
-                 lambda w: consph_wall("constrained", ["formulation=spook"], a.threads, w),
-                 lambda w: consph_wall("wcsph", [], a.threads, w))}
+    pairs = {f"consph {f} / WCSPH (dam break N = 40)": (
+                 lambda w, f=f: consph_wall("constrained", [f"formulation={f}"], a.threads, w),
+                 lambda w: consph_wall("wcsph", [], a.threads, w))
+             for f in ("projection", "spook", "df", "df_lps")}
     if have_pysph:
         pairs["PySPH SISPH / WCSPH (dam_break_2d, dx = 0.03, t = 0.5 s)"] = (
             lambda w: pysph_wall(a.peers, "sisph", a.threads, w), lambda w: pysph_wall(a.peers, "wcsph", a.threads, w))
