@@ -219,10 +219,11 @@ class Constrained(Scheme):
                           self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral)
         sigma = self.rho[:self.nf] / self.rho0 - 1.0
         comp = np.maximum(sigma, 0.0) if self.unilateral else np.abs(sigma)
+        self.last_compression = (float(comp.mean()), float(comp.max()))     # this step's (mean, max)
         run = self.compression_run
         run["steps"] += 1
-        run["mean_sum"] += float(comp.mean())
-        run["max"] = max(run["max"], float(comp.max()))
+        run["mean_sum"] += self.last_compression[0]
+        run["max"] = max(run["max"], self.last_compression[1])
         return err
 
     def compression(self):

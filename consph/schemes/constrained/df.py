@@ -72,6 +72,7 @@ from numba import njit
 
 from consph.schemes.constrained.base import Constrained
 from consph.schemes.constrained.constraints import j_pairs, minv_jt_pairs
+from consph.schemes.constrained.operator import _matvec
 from consph.schemes.integrate import advance
 from consph.sph.kernels import kernel_id, w_q
 from consph.sph.neighbours import pair_delta
@@ -85,18 +86,8 @@ PEER_SUPPORT_DX = 2.0
 
 @njit(cache=True)
 def _residual(nc, nmove, gptr, gidx, gvec, m, coef, project, b, x, tmp, ax, r):
-    """r = b - A x (nc,), A x = coef J M^-1 J^T x into ``ax`` (the mean removed if ``project``), from the pair
-    gradients (consph.schemes.constrained.operator)."""
-    minv_jt_pairs(nmove, nc, gptr, gidx, gvec, m, x, tmp)
-    j_pairs(nc, nmove, gptr, gidx, gvec, m, tmp, ax)
-    s = 0.0
-    for j in range(nc):
-        ax[j] *= coef
-        s += ax[j]
-    if project:
-        s /= nc
-        for j in range(nc):
-            ax[j] -= s
+    """r = b - A x (nc,), A x = coef J M^-1 J^T x into ``ax`` (the operator's product, mean removed if ``project``)."""
+    _matvec(nc, nmove, gptr, gidx, gvec, m, coef, 0.0, project, x, tmp, ax)
     for j in range(nc):
         r[j] = b[j] - ax[j]
 
@@ -218,7 +209,7 @@ class DF(Constrained):
     CARRIES_LAM = False       # RATES computes the non-pressure terms only: the solves find the whole multipliers
     STATE = Constrained.STATE + ("lam_div", "df_stats")
     ROWS = Constrained.ROWS + ("lam_div",)
-    SCRATCH = Constrained.SCRATCH + ("_v0", "_b", "_r", "_ax", "_inv_d", "_lo", "_jv", "_rv")
+    SCRATCH = Constrained.SCRATCH + ("_v0", "_b", "_r", "_ax", "_inv_d", "_lo", "_jv", "_rv", "_e", "_y")
     RECORD_COLUMNS = ("step", "t", "dt", "div_sweeps", "dens_sweeps", "div_error", "dens_error",
                       "sigma_mean", "compression_max", "solve_s")
     trapezoidal = False       # the position update: symplectic Euler (DFTrapezoidal: the trapezoidal rule)
@@ -243,9 +234,10 @@ class DF(Constrained):
         self._b, self._r, self._ax = np.zeros(nc), np.zeros(nc), np.zeros(nc)
         self._inv_d, self._lo = np.zeros(nc), np.zeros(nc)
         self._jv, self._rv = np.zeros(nc), np.zeros(nc)
+        self._e, self._y = np.zeros(nc), np.zeros(nc)          # the LPS product's result and scratch
         self.min_neighbours = self.resolve_min_neighbours()
-        self.df_stats = dict(div_sweeps=0, dens_sweeps=0, div_max=0, dens_max=0, unconverged=0, sigma_mean_sum=0.0,
-                             sigma_max=0.0, lambda_max=0.0, left_out=0, guards=0)
+        self.df_stats = dict(div_sweeps=0, dens_sweeps=0, div_max=0, dens_max=0, unconverged=0, lambda_max=0.0,
+                             left_out=0, guards=0)
 
     def compression_bound(self):
         """mean <= 10 df_tol: each density solve stops at a mean predicted compression <= df_tol, and the next step's
@@ -335,8 +327,9 @@ class DF(Constrained):
             advance(nf, dt, self.x, self.v, self.kind, b.lo, b.length, b.periodic)
         # 6b. the bodies at t^{n+1}, optional particle shifting on r^{n+1}, the clock (Constrained.end_step)
         self.end_step(dt)
-        self._record(dt, sigma, k_v, k_d, e_v, e_d, t0)
-        return self.check()
+        err = self.check()
+        self._record(dt, k_v, k_d, e_v, e_d, t0)
+        return err
 
     # ------------------------------------------------------------------ pieces
     def _rows_solved(self, op, counts):
@@ -401,8 +394,9 @@ class DF(Constrained):
     def _residual_lps(self, x):
         """self._r -= E x (and self._ax += E x) with the LPS compliance, if built."""
         if self._lps is not None:
-            e = np.zeros(self.nc)
-            _lps_apply(self.nc, *self._lps, x, np.empty(self.nc), e)
+            e = self._e
+            e[:] = 0.0
+            _lps_apply(self.nc, *self._lps, x, self._y, e)
             self._ax += e
             self._r -= e
 
@@ -412,7 +406,7 @@ class DF(Constrained):
         return min(self.omega, self.stable_margin / lm) if lm > 0.0 else self.omega
 
     def lambda_max(self, op, iters=30):
-        """lambda_max(D^-1 A) on the rows solved, by power iteration from a fixed start (Jacobi with omega is stable
+        """lambda_max(D^-1 A) (A + E with the LPS compliance) on the rows solved, by power iteration from a fixed start (Jacobi with omega is stable
         on a mode mu only while omega mu <= 2)."""
         rng = np.random.default_rng(0)
         y = rng.standard_normal(self.nc) * (self._inv_d > 0.0)
@@ -424,32 +418,31 @@ class DF(Constrained):
             y /= n
             _residual(op.n_rows, op.n_moving, op.gptr, op.gidx, op.gvec, self.m, op.coef, op.project,
                       np.zeros(self.nc), y, self._tmp, self._ax, self._r)
+            self._residual_lps(y)                  # the operator the sweeps use: A + E with the LPS compliance
             z = self._ax * self._inv_d
             lam = float(y @ z)
             y = z
         return lam
 
-    def _record(self, dt, sigma, k_v, k_d, e_v, e_d, t0):
+    def _record(self, dt, k_v, k_d, e_v, e_d, t0):
+        """The step's record (steps.csv) and the run's sweep totals; the compression is the step check's."""
         st = self.df_stats
-        sf = sigma[:self.nf]
-        comp = np.maximum(sf, 0.0) if self.unilateral else np.abs(sf)
-        smean, smax = float(comp.mean()), float(comp.max())
+        smean, smax = self.last_compression
         st["div_sweeps"] += k_v
         st["dens_sweeps"] += k_d
         st["div_max"] = max(st["div_max"], k_v)
         st["dens_max"] = max(st["dens_max"], k_d)
-        st["sigma_mean_sum"] += smean
-        st["sigma_max"] = max(st["sigma_max"], smax)
         self.solver.last = dict(step=self.n_steps, t=self.t, dt=dt, div_sweeps=k_v, dens_sweeps=k_d, div_error=e_v,
                                 dens_error=e_d, sigma_mean=smean, compression_max=smax, solve_s=time.perf_counter() - t0)
 
     def summary(self):
         """The run's compression (Constrained.compression); sweeps per step of each solve, lambda_max(D^-1 A)."""
-        st, n = self.df_stats, max(self.n_steps, 1)
-        return {"compression": self.compression(), "constraint_solver": dict(div_sweeps_per_step=st["div_sweeps"] / n, dens_sweeps_per_step=st["dens_sweeps"] / n,
+        st, n, comp = self.df_stats, max(self.n_steps, 1), self.compression()
+        return {"compression": comp, "constraint_solver": dict(
+                           div_sweeps_per_step=st["div_sweeps"] / n, dens_sweeps_per_step=st["dens_sweeps"] / n,
                            div_sweeps_max=st["div_max"], dens_sweeps_max=st["dens_max"],
-                           unconverged_solves=st["unconverged"], mean_compression=st["sigma_mean_sum"] / n,
-                           max_compression=st["sigma_max"], lambda_max_DinvA=st["lambda_max"],
+                           unconverged_solves=st["unconverged"], mean_compression=comp["mean"],
+                           max_compression=comp["max"], lambda_max_DinvA=st["lambda_max"],
                            relaxation=self.relaxation(), guards=st["guards"],
                            min_neighbours=self.min_neighbours, rows_left_out_max=st["left_out"])}
 
