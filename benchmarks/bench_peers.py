@@ -97,8 +97,9 @@ def _pysph_steps(out, text):
     return max(its)
 
 
-def _splash_run(peers, scene_name, t_end, threads, work):
-    """One headless SPlisHSPlasH run of $PEERS/scenes/``scene_name`` to t_end: its RESULT dict (splash_bench.py)."""
+def _splash_run(peers, scene_name, t_end, threads, work, dump=None):
+    """One headless SPlisHSPlasH run of $PEERS/scenes/``scene_name`` to t_end: its RESULT dict (splash_bench.py);
+    ``dump``: a .npz path for its final fluid state."""
     py = Path(peers) / "venv" / "bin" / "python"
     scene = Path(peers) / "scenes" / scene_name
     if not scene.exists():
@@ -112,8 +113,8 @@ def _splash_run(peers, scene_name, t_end, threads, work):
                                                  f"{lib}/libGL.so.1")
     out = Path(work) / ("splash_" + scene.stem)
     shutil.rmtree(out, ignore_errors=True)
-    p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out)], env=env,
-                       capture_output=True, text=True)
+    p = subprocess.run([str(py), str(SHARED / "splash_bench.py"), str(scene), str(t_end), str(out),
+                        *([str(dump)] if dump else [])], env=env, capture_output=True, text=True)
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
     if p.returncode != 0 or not line:
         raise RuntimeError(f"SPlisHSPlasH run of {scene.name} failed:\n{(p.stdout + p.stderr)[-2000:]}")
@@ -151,10 +152,58 @@ def pysph_wall(peers, scheme, threads, work, dx=0.03, t_end=0.5):
     return float(took[-1])
 
 
+SWEEPS = {}     # SPlisHSPlasH DFSPH's sweeps per step (density, divergence) of each ratio run
+
+
 def splash_wall(peers, method, threads, work, tag="r00625", t_end=0.5):
     """SPlisHSPlasH's 2D dam break (``method`` DFSPH or WCSPH, 14,161 particles at r00625) to t_end: the run's
-    wall time (s)."""
-    return _splash_run(peers, f"DamBreak2D_{method}_{tag}.json", t_end, threads, work)["total_run_s"]
+    wall time (s); DFSPH's sweeps per step go to SWEEPS."""
+    res = _splash_run(peers, f"DamBreak2D_{method}_{tag}.json", t_end, threads, work)
+    if "dens_sweeps_per_step" in res:
+        SWEEPS.setdefault(method, []).append((res["dens_sweeps_per_step"], res["div_sweeps_per_step"]))
+    return res["total_run_s"]
+
+
+def splash_still_tank(peers, threads, work, t_end=4.566):
+    """SPlisHSPlasH DFSPH's still tank (StillTank2D_DFSPH_N20.json, splash_scenes.py: consph's ``hydrostatic``
+    tank at N = 20, 2 m x 0.9 m, dx = 0.045 m) to t_end (T = t sqrt(g / H) = 15.1, consph's t_end) by consph's
+    measure (consph.cases.tank.Tank.pressure_errors): over the fluid below y_s - 3h (h = 1.3 dx, consph's, for
+    the same band; y_s the mean of each dx-wide column's highest centre + dx/2), the raw per-particle and the
+    row-averaged |p - rho0 g (H - y)| / (rho0 g H), H the depth by weight M / (rho0 L).  Its pressure is
+    p = (p / rho^2) rho^2 / rho0 from the density solve's field (TimeStepDFSPH.cpp's pressure accelerations use
+    V_j = m_j / rho0, so the field is rho0 p / rho^2), stored times dt^2; rows are bins dx high about
+    SPlisHSPlasH's layers (y = k dx).  Returns the measures and the run's RESULT."""
+    import numpy as np
+    dump = Path(work) / "still_tank.npz"
+    res = _splash_run(peers, "StillTank2D_DFSPH_N20.json", t_end, threads, work, dump=dump)
+    d = np.load(dump)
+    rho0, g, L, dx = 1000.0, 9.81, 2.0, 0.045
+    x, rho = d["x"], d["rho"]
+    y = x[:, 1] - 0.0                                  # the floor at y = 0 (the box's lower face)
+    H = float(d["mass"].sum()) / (rho0 * L)
+    p = d["p_rho2_dt2"] / float(d["dt"]) ** 2 * rho ** 2 / rho0
+    pv = d["pv_rho2_dt"] / float(d["dt"]) * rho ** 2 / rho0
+    cols = np.floor((x[:, 0] + 1.0) / dx).astype(int)
+    top = np.array([y[cols == c].max() + dx / 2 for c in np.unique(cols)])
+    ys = float(top.mean())
+    below = y < ys - 3.0 * 1.3 * dx
+    err = (p - rho0 * g * (H - y))[below] / (rho0 * g * H)
+    rows = np.floor(y[below] / dx + 0.5).astype(int)
+    cnt = np.bincount(rows)
+    row_err = np.bincount(rows, weights=err)[cnt > 0] / cnt[cnt > 0]
+    # the same with H = y_s (the measured surface: SPlisHSPlasH's volume-map walls keep the fluid about dx from each
+    # wall, so the depth by weight over L is short of the surface), and the RMS about each row's mean (noise alone)
+    err_s = (p - rho0 * g * (ys - y))[below] / (rho0 * g * H)
+    row_s = np.bincount(rows, weights=err_s)[cnt > 0] / cnt[cnt > 0]
+    within = err - (np.bincount(rows, weights=err) / np.maximum(cnt, 1))[rows]
+    return dict(H_by_weight=H, surface_mean=ys, p_err_rms_below3h=float(np.sqrt(np.mean(err ** 2))),
+                p_err_max_below3h=float(np.abs(err).max()), p_err_rowavg_max_below3h=float(np.abs(row_err).max()),
+                p_err_rms_below3h_H_surface=float(np.sqrt(np.mean(err_s ** 2))),
+                p_err_rowavg_max_below3h_H_surface=float(np.abs(row_s).max()),
+                p_rms_about_row_means=float(np.sqrt(np.mean(within ** 2))),
+                pv_over_rho0gH_rms=float(np.sqrt(np.mean(pv[below] ** 2))) / (rho0 * g * H),
+                vmax=res["vmax"], steps=res["steps"], dens_sweeps_per_step=res.get("dens_sweeps_per_step"),
+                div_sweeps_per_step=res.get("div_sweeps_per_step"), total_run_s=res["total_run_s"])
 
 
 def ratios(a, have_pysph, have_splash):
@@ -182,6 +231,13 @@ def ratios(a, have_pysph, have_splash):
         for name, (ti, tw) in res.items():
             r = [x / y for x, y in zip(ti, tw)]
             print(f"  {name:58s} {statistics.median(ti) / statistics.median(tw):.2f} ({min(r):.2f} .. {max(r):.2f})")
+        for method, sw in SWEEPS.items():
+            print(f"  SPlisHSPlasH {method} sweeps per step, density / divergence: "
+                  f"{statistics.median(s[0] for s in sw):.2f} / {statistics.median(s[1] for s in sw):.2f}")
+        if have_splash:
+            st = splash_still_tank(a.peers, a.threads, work)
+            print("  SPlisHSPlasH DFSPH still tank (N = 20, t = 4.566 s), consph's measure: " +
+                  ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in st.items()))
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
