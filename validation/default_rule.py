@@ -11,14 +11,15 @@ The figures come from run directories (each a ``consph run`` output with its met
     consph run cavity --scheme constrained --resolution 50 --set formulation=F --out ROOT/cavity_50/F
     consph run cavity --scheme constrained --resolution 20 --set formulation=F --out ROOT/cavity_20/F
     consph run dam-break-3d --scheme constrained --resolution 20 --set formulation=F --out ROOT/dam-break-3d_20/F
-    python validation/default_rule.py ROOT [--formulations projection,spook,df,df_trapezoidal,df_lps]
+    python validation/default_rule.py ROOT [--formulations projection,spook,df,df_trapezoidal,df_lps] [--cited FILE]
 
 Printed: one row per goal of the issue with each formulation's figures and met / missed, WCSPH's figures as the
 reference column, and the rule's choice.  The rule (issue 30, item 4): a row is met only if every figure in it is
 met; the compression row and the 3D row are gates, a formulation missing either cannot be the default; among the
 rest the default meets the most rows, a tie going to the cheaper whole run at N = 80; if none passes the gates,
 ``projection`` stays.  A run directory that is missing reads as not measured, which misses its row; a run that
-failed (metrics.json status) misses it too.
+failed (metrics.json status) misses it too.  ``--cited FILE``: a JSON {formulation: {figure key: value}} of figures
+measured earlier (each entry's "source" says where), used only where ROOT has no run; the table marks them with *.
 """
 import argparse
 import glob
@@ -50,8 +51,11 @@ def _ok(m):
 
 
 def _rounds(root, case, N, variant):
-    return [m for m in (_metrics(d) for d in sorted(glob.glob(os.path.join(root, f"{case}_{N}", f"{variant}_*"))))
-            if m is not None]
+    """The metrics of ROOT/<case>_<N>/<variant>_<k>, k = 0, 1, ... in order (formulations.py's layout)."""
+    paths = glob.glob(os.path.join(root, f"{case}_{N}", f"{variant}_*"))
+    rounds = sorted((int(s), p) for p in paths if (s := p.rsplit("_", 1)[1]).isdigit() and
+                    os.path.basename(p) == f"{variant}_{s}")
+    return [m for m in (_metrics(p) for _, p in rounds) if m is not None]
 
 
 def _fig(value, fmt="{:.3g}"):
@@ -73,9 +77,13 @@ def dam_break_rows(root, f):
     """Cost, compression and noise figures of formulation ``f`` beside WCSPH's (dam-break_40 and _80)."""
     out = {}
     for N in (40, 80):
-        w = [m["wall_time_s"] for m in _rounds(root, "dam-break", N, "wcsph") if _ok(m)]
+        # with two rounds or more, round 0 is left out: formulations.py runs every variant in one process, whose
+        # first run (WCSPH at the first N) also loads numba's cache (measured: 2.25 s against 1.64 s at N = 40)
+        skip = 1 if len(_rounds(root, "dam-break", N, "wcsph")) > 1 else 0
+        w = [m["wall_time_s"] for m in _rounds(root, "dam-break", N, "wcsph")[skip:] if _ok(m)]
         runs = _rounds(root, "dam-break", N, f)
-        c = [m["wall_time_s"] for m in runs if _ok(m)]
+        c = [m["wall_time_s"] for m in runs[skip:] if _ok(m)]
+        runs = runs[skip:] or runs
         out[f"cost_{N}"] = statistics.median(c) / statistics.median(w) if w and c and len(c) == len(runs) else None
         last = runs[-1] if runs else None
         comp = (last or {}).get("compression") or {}
@@ -108,10 +116,16 @@ def still_tank_rows(root, f):
     return {"still_rowavg": e[f"p_err_rowavg_max_below3h_t{last:g}"], "still_rms": e[f"p_err_rms_below3h_t{last:g}"]}
 
 
+def _failed_at(m):
+    """The failure's time (s) of a failed run's metrics, else None."""
+    return (m.get("failure") or {}).get("t") if m is not None and m.get("status") == "failed" else None
+
+
 def taylor_green_rows(root, f):
     m = _metrics(os.path.join(root, "taylor-green_50", f))
     if not _ok(m):
-        return {"tg_envelope": None, "tg_L1": None, "tg_status": None if m is None else m.get("status")}
+        return {"tg_envelope": None, "tg_L1": None, "tg_status": None if m is None else m.get("status"),
+                "taylor_green_failed": _failed_at(m)}
     e = m["errors"]
     amps = [abs(e[k] / e["amp_exact_" + k[len("amp_fit_"):]] - 1.0) for k in e if k.startswith("amp_fit_t")]
     t_end = max(float(k[len("L1_v_rel_t"):]) for k in e if k.startswith("L1_v_rel_t"))
@@ -121,7 +135,7 @@ def taylor_green_rows(root, f):
 def standing_wave_rows(root, f):
     m = _metrics(os.path.join(root, "standing-wave_40", f))
     if not _ok(m):
-        return {"sw_period": None, "sw_damping": None}
+        return {"sw_period": None, "sw_damping": None, "standing_wave_failed": _failed_at(m)}
     return {"sw_period": m["errors"].get("period_rel"), "sw_damping": m["errors"].get("damping_ratio")}
 
 
@@ -143,8 +157,9 @@ def three_d_rows(root, f):
         return {"3d_reached": None, "3d_heights": None}
     e = m.get("errors", {})
     h = [e.get(f"h_H{i}_rms_rel") for i in range(1, 5)]
-    reached = m.get("t_reached", m.get("t_end")) if _ok(m) else (m.get("failure") or {}).get("t")
-    return {"3d_reached": reached, "3d_heights": max(h) if _ok(m) and None not in h else None}
+    reached = m.get("t_end") if _ok(m) else _failed_at(m)
+    return {"3d_reached": reached, "3d_heights": max(h) if _ok(m) and None not in h else None,
+            "three_d_failed": _failed_at(m)}
 
 
 def measure(root, f):
@@ -196,7 +211,7 @@ def choose(met, cost80, fallback="projection"):
 LAYOUT = [  # (row, goal, [(label, key, format)])
     ("cost", "<= 0.5 (both N)", [("N = 40", "cost_40", "{:.2f}"), ("N = 80", "cost_80", "{:.2f}")]),
     ("compression", "gate: mean <= 0.1 % (both N); max reported",
-     [("mean 40", "compression_mean_40", "{:.2%}"), ("mean 80", "compression_mean_80", "{:.3%}"),
+     [("mean 40", "compression_mean_40", "{:.4%}"), ("mean 80", "compression_mean_80", "{:.4%}"),
       ("max 80", "compression_max_80", "{:.1%}")]),
     ("noise", "<= WCSPH's at T = 1, 2, 3 (N = 80)", [(f"T = {T}", f"noise_T{T}", "{:.1%}") for T in (1, 2, 3)]),
     ("still_tank", "row-avg <= 1 %, RMS <= 4 %", [("row-avg", "still_rowavg", "{:.2%}"), ("RMS", "still_rms", "{:.2%}")]),
@@ -208,13 +223,16 @@ LAYOUT = [  # (row, goal, [(label, key, format)])
 ]
 
 
-def table(figs, ref, met):
+def table(figs, ref, met, cited=None):
+    cited = cited or {}
     names = list(figs)
     lines = ["| row | goal | WCSPH | " + " | ".join(names) + " |", "|---" * (3 + len(names)) + "|"]
     for row, goal, parts in LAYOUT:
         cells = []
         for f in names:
-            txt = " / ".join(_fig(figs[f].get(k), fmt) for _, k, fmt in parts)
+            txt = " / ".join(_fig(figs[f].get(k), fmt) + ("*" if k in cited.get(f, {}) else "") for _, k, fmt in parts)
+            if figs[f].get(f"{row}_failed") is not None:
+                txt += f" (failed at t = {figs[f][row + '_failed']:.3g} s)"
             cells.append(f"{txt}: {'**met**' if met[f][row] else 'missed'}")
         wc = " / ".join(_fig(ref.get(k), fmt) for _, k, fmt in parts if k in ref) or "-"
         label = ", ".join(lb for lb, _, _ in parts)
@@ -227,12 +245,24 @@ def main(argv=None):
     ap.add_argument("root")
     ap.add_argument("--formulations", default=",".join(FORMULATIONS))
     ap.add_argument("--json", default=None, help="also write the figures and the verdicts here")
+    ap.add_argument("--cited", default=None, help="figures measured earlier, where ROOT has no run")
     a = ap.parse_args(argv)
     names = a.formulations.split(",")
     figs = {f: measure(a.root, f) for f in names}
+    used = {}
+    if a.cited:
+        with open(a.cited) as fh:
+            cited = json.load(fh)
+        for f, entries in cited.items():
+            for k, v in entries.items():
+                if f in figs and k != "source" and figs[f].get(k) is None:
+                    figs[f][k] = v
+                    used.setdefault(f, {})[k] = v
     ref = wcsph_reference(a.root)
     met = {f: rows_met(figs[f], ref) for f in names}
-    print(table(figs, ref, met))
+    print(table(figs, ref, met, used))
+    for f in used:
+        print(f"* {f}: {cited[f].get('source', 'cited')}")
     win, why = choose(met, {f: figs[f]["cost_80"] for f in names})
     print(f"\nthe rule's default: {win} ({why})")
     if a.json:

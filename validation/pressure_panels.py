@@ -4,7 +4,7 @@ panel's 99th percentile): a speckled panel is noise, whatever its mean.
 Reads ``ROOT/<variant>_0/vtk/particles.pvd`` (what ``validation/formulations.py --out OUT`` writes into
 ``OUT/<case>_<N>``) and draws the frame nearest ``--frac`` of each run's last output time.
 
-    python validation/pressure_panels.py ROOT OUT.png [--variants wcsph,projection,spook,df,df_trapezoidal] [--frac 0.57]
+    python validation/pressure_panels.py ROOT OUT.png [--variants wcsph,projection,spook,df,df_trapezoidal,df_lps] [--frac 0.57]
 """
 import argparse
 import os
@@ -24,13 +24,17 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("root")
     ap.add_argument("out")
-    ap.add_argument("--variants", default="wcsph,projection,spook,df,df_trapezoidal")
+    ap.add_argument("--variants", default="wcsph,projection,spook,df,df_trapezoidal,df_lps")
     ap.add_argument("--frac", type=float, default=2.0 / 3.5, help="the frame's time as a fraction of the last output's")
     a = ap.parse_args(argv)
     variants = a.variants.split(",")
-    fig, axes = plt.subplots(1, len(variants), figsize=(4.2 * len(variants), 3.4), constrained_layout=True)
+    ncols = min(3, len(variants))
+    nrows = -(-len(variants) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.0 * nrows), constrained_layout=True, squeeze=False)
+    for ax in axes.ravel()[len(variants):]:
+        ax.set_visible(False)
     vmax = None
-    for ax, v in zip(np.atleast_1d(axes), variants):
+    for ax, v in zip(axes.ravel(), variants):
         ser = vtu.series(os.path.join(a.root, f"{v}_0", "vtk", "particles.pvd"))
         t, path = ser[min(range(len(ser)), key=lambda i: abs(ser[i][0] - ser[-1][0] * a.frac))]
         arr = vtu.read(path)
@@ -43,7 +47,7 @@ def main(argv=None):
         ax.set_xticks([])
         ax.set_yticks([])
         plt.colorbar(sc, ax=ax, shrink=0.7, label="p (Pa)")
-    fig.savefig(a.out, dpi=90)
+    fig.savefig(a.out, dpi=100)
 
 
 if __name__ == "__main__":

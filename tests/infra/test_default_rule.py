@@ -52,3 +52,13 @@ def test_rows_met_every_figure(rule):
                        standing_wave=False, cavity=True, three_d=True)
     met = rule.rows_met(dict(fig, **{"3d_reached": 1.69, "tg_envelope": None}), ref)
     assert not met["three_d"] and not met["taylor_green"]
+
+
+def test_rounds_of_one_variant_only(rule, tmp_path):
+    """ROOT/dam-break_40/df_0 is df's, not df_lps_0's or df_trapezoidal_1's."""
+    import json
+    for name, wall in (("df_0", 1.0), ("df_1", 2.0), ("df_lps_0", 5.0), ("df_trapezoidal_1", 7.0), ("df_10", 3.0)):
+        d = tmp_path / "dam-break_40" / name
+        d.mkdir(parents=True)
+        (d / "metrics.json").write_text(json.dumps({"status": "ok", "wall_time_s": wall}))
+    assert [m["wall_time_s"] for m in rule._rounds(str(tmp_path), "dam-break", 40, "df")] == [1.0, 2.0, 3.0]
