@@ -8,6 +8,10 @@ class ParameterError(ValueError):
         self.name, self.value, self.allowed = name, value, allowed
         super().__init__(f"parameter '{name}' = {value!r} is invalid: allowed {allowed}")
 
+    def __reduce__(self):
+        # rebuilt from its three fields: it crosses process boundaries (a sweep's workers, Dask, MPI)
+        return type(self), (self.name, self.value, self.allowed)
+
 
 class RunFailed(RuntimeError):
     """A run that blew up or whose solver diverged; carries a diagnostic dict."""
@@ -19,6 +23,10 @@ class RunFailed(RuntimeError):
         where = "" if particle is None else f", worst particle {particle}"
         super().__init__(f"run failed ({check}) at step {step}, t = {t:.6g} s{where}: {detail}"
                          + (f"; remedy: {remedy}" if remedy else ""))
+
+    def __reduce__(self):
+        d = self.diagnostic
+        return type(self), (d["check"], d["step"], d["t"], d["particle"], d["detail"], d["remedy"])
 
 
 def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False):

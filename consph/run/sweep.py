@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from consph.errors import ParameterError
+from consph.errors import ParameterError, check_range
 
 FIXED = ["scheme", "resolution"]
 COLUMNS = ["n_fluid", "n_wall", "n_steps", "dt_min", "dt_max", "wall_time_s", "cpu_time_s", "particle_steps_per_s",
@@ -36,6 +36,22 @@ def grid(schemes, resolutions, sweeps):
         for values in itertools.product(*(sweeps[k] for k in keys)):
             out.append(dict(scheme=scheme, resolution=int(res), **dict(zip(keys, values))))
     return out
+
+
+def validate(case, specs, fixed, t_end):
+    """Every point of the grid built as a run builds it (scheme, parameters, resolution, t_end), before the first
+    run: a bad value refuses the whole sweep (ParameterError) rather than failing in a worker after others ran."""
+    from consph.cases import get_case
+    from consph.errors import check_integer
+    from consph.schemes import get_scheme
+    c = get_case(case)
+    if t_end is not None:
+        check_range("t_end", t_end, 0.0, lo_open=True)
+    for spec in specs:
+        get_scheme(spec["scheme"])
+        check_integer("--resolutions", spec["resolution"], 1)
+        c.Params.from_overrides(dict(fixed, **{k: v for k, v in spec.items() if k not in FIXED})).for_scheme(
+            spec["scheme"])
 
 
 def run_dir(root, spec):
@@ -93,14 +109,13 @@ def run_sweep(case, schemes, resolutions, sweeps=None, fixed=None, t_end=None, o
     sweeps : dict name -> list of values (swept); fixed : dict name -> value (``--set``)
     executor : a concurrent.futures.Executor, or None for local processes (``jobs`` of them)
     """
-    from consph.cases import get_case
-    get_case(case)
     if not schemes or not resolutions:
         raise ParameterError("--schemes/--resolutions", (schemes, resolutions), "at least one of each")
     sweeps, fixed = dict(sweeps or {}), dict(fixed or {})
+    specs = grid(schemes, resolutions, sweeps)
+    validate(case, specs, fixed, t_end)
     out = out or os.path.join("results", f"sweep-{case}")
     os.makedirs(out, exist_ok=True)
-    specs = grid(schemes, resolutions, sweeps)
     results, todo = {}, []
     for i, spec in enumerate(specs):
         path = run_dir(out, spec)

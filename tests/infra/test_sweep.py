@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from consph.run.cli import main
-from consph.run.sweep import read_csv, run_dir
+from consph.errors import ParameterError, RunFailed
+from consph.run.sweep import read_csv, run_dir, run_sweep
 from consph.analysis.figures import draw_all, fit_power
 
 
@@ -53,3 +54,33 @@ def test_fit_power_recovers_exponent():
     x = np.array([10.0, 20.0, 40.0, 80.0])
     k, c = fit_power(x, 3.0 * x ** -1.7)
     assert np.isclose(k, -1.7) and np.isclose(c, 3.0)
+
+
+def _raise_parameter_error():
+    raise ParameterError("cfl", 2.0, "> 0 and <= 1")
+
+
+def test_errors_cross_process_boundaries():
+    """ParameterError and RunFailed pickle with their fields (a sweep's workers, Dask and MPI send them back)."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+    e = pickle.loads(pickle.dumps(ParameterError("cfl", 2.0, "<= 1")))
+    assert (e.name, e.value, e.allowed, str(e)) == ("cfl", 2.0, "<= 1", str(ParameterError("cfl", 2.0, "<= 1")))
+    r = RunFailed("density", 3, 0.5, 7, "rho 1.2", "reduce cfl")
+    back = pickle.loads(pickle.dumps(r))
+    assert back.diagnostic == r.diagnostic and str(back) == str(r)
+    with ProcessPoolExecutor(max_workers=1) as ex:
+        with pytest.raises(ParameterError) as info:
+            ex.submit(_raise_parameter_error).result()
+    assert info.value.name == "cfl"
+
+
+@pytest.mark.parametrize("kw,name", [(dict(schemes=["wcsph", "foo"], resolutions=[8]), "scheme"),
+                                     (dict(schemes=["wcsph"], resolutions=[8], sweeps={"cfl": [0.1, 2.0]}), "cfl"),
+                                     (dict(schemes=["wcsph"], resolutions=[8], fixed={"formulation": "bar"}),
+                                      "formulation")])
+def test_a_bad_grid_point_refuses_the_sweep_before_any_run(tmp_path, kw, name):
+    out = tmp_path / "sweep"
+    with pytest.raises(ParameterError) as info:
+        run_sweep("dam-break", out=str(out), **kw)
+    assert info.value.name == name and not out.exists()
