@@ -40,7 +40,9 @@ def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False):
     if not ok:
         left = "" if lo is None else f"{'>' if lo_open else '>='} {lo}"
         right = "" if hi is None else f"{'<' if hi_open else '<='} {hi}"
-        raise ParameterError(name, value, " and ".join(x for x in (left, right) if x) or "a finite number")
+        bounds = " and ".join(x for x in (left, right) if x)
+        finite = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isfinite(value)
+        raise ParameterError(name, value, (f"finite, {bounds}" if finite else bounds) if bounds else "a finite number")
     return value
 
 

@@ -1,5 +1,6 @@
 """What every case shares: its parameters (the ``--set`` names) and its interface."""
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, fields
 
@@ -101,7 +102,9 @@ class CaseParams(StepParams, ConstrainedOptions):
                 kw[name] = _coerce(name, value, known[name])
             else:
                 refuse_retired(name, value)
-                raise ParameterError("--set " + name, value, "one of " + ", ".join(cls.set_names()))
+                near = difflib.get_close_matches(name, cls.set_names(), n=3)
+                hint = "did you mean " + " or ".join(near) + "? " if near else ""
+                raise ParameterError("--set " + name, value, hint + "one of " + ", ".join(cls.set_names()))
         return cls(**kw)
 
     def as_dict(self):

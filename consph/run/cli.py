@@ -29,6 +29,17 @@ def parse_value(text):
     return text
 
 
+def set_syntax(value):
+    """``value`` written as --set takes it back (parse_value): none, true / false, [a,b], or the value itself."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(set_syntax(v) for v in value) + "]"
+    return str(value)
+
+
 def parse_sets(items):
     out = {}
     for item in items or []:
@@ -41,8 +52,10 @@ def parse_sets(items):
 
 def _parser():
     from consph.run.docs import option_help
+    from consph import __version__
     ap = argparse.ArgumentParser(prog="consph", description="SPH with constrained incompressibility "
                                  "(every option, parameter and output: docs/conventions.md)")
+    ap.add_argument("--version", action="version", version=f"consph {__version__}")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sub.add_parser("cases", help="list the cases")
     pa = sub.add_parser("params", help="list a case's --set parameters with their defaults, units and ranges")
@@ -66,7 +79,7 @@ def _parser():
     _stability_parser(sub)
     w = sub.add_parser("sweep", help="run a grid of runs and write sweep.csv and figures")
     w.add_argument("case")
-    w.add_argument("--schemes", default="wcsph")
+    w.add_argument("--schemes", default=None, help="comma-separated scheme names; none: the case's default scheme")
     w.add_argument("--resolutions", required=True)
     w.add_argument("--t-end", type=float, default=None)
     w.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2")
@@ -90,7 +103,7 @@ def _params(case):
     width = max(len(n) for n in defaults) + 2
     for name in c.Params.set_names():
         units, rng, meaning = docs.get(name, ("", "", ""))
-        print(f"{name:{width}s}{defaults[name]!s:14s} {units or '-':10s} {rng or '-':24s} {meaning}")
+        print(f"{name:{width}s}{set_syntax(defaults[name]):14s} {units or '-':10s} {rng or '-':24s} {meaning}")
     if not docs:
         print("(units, ranges and meanings: docs/conventions.md, not found beside this installation)")
     return 0
@@ -128,7 +141,9 @@ def main(argv=None):
                 res = [int(r) for r in args.resolutions.split(",")]
             except ValueError:
                 raise ParameterError("--resolutions", args.resolutions, "comma-separated integers") from None
-            rows = run_sweep(args.case, args.schemes.split(","), res, sweeps=parse_sweeps(args.sweep),
+            from consph.cases import get_case
+            schemes = args.schemes.split(",") if args.schemes else [get_case(args.case).default_scheme]
+            rows = run_sweep(args.case, schemes, res, sweeps=parse_sweeps(args.sweep),
                              fixed=parse_sets(args.set), t_end=args.t_end, out=args.out, jobs=args.jobs,
                              executor=executor_from_spec(args.executor, args.jobs))
             for r in rows:

@@ -68,6 +68,24 @@ def _pin_blas():
     return threadpool_limits(1, user_api="blas")
 
 
+def check_out(out):
+    """ParameterError unless ``out`` is a directory that exists and is writable, or one that can be created."""
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ParameterError("--out", out, "a directory (a file of that name exists)")
+    probe = out
+    while not os.path.exists(probe):
+        probe = os.path.dirname(os.path.abspath(probe))
+    if not os.path.isdir(probe) or not os.access(probe, os.W_OK | os.X_OK):
+        raise ParameterError("--out", out, f"a directory that can be written ({probe} is not writable)")
+
+
+def make_out(out):
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError("--out", out, f"a directory that can be created ({exc.strerror})") from None
+
+
 def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides=None, quiet=True,
              checkpoint_every=0):
     """Run ``case`` (a name) and return its metrics dict; see the module docstring."""
@@ -81,7 +99,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     if int(checkpoint_every) != checkpoint_every:
         raise ParameterError("checkpoint_every", checkpoint_every, "an integer >= 0 (steps)")
     out = out or os.path.join("results", c.name)
-    os.makedirs(out, exist_ok=True)
+    check_out(out)
     t0 = time.perf_counter()
     jit = CompileTimer().start()
     try:
@@ -91,6 +109,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     except BaseException:
         jit.stop()
         raise
+    make_out(out)                       # only once the run is built: a refused run leaves no folder behind
     run = _Run(c, params, scheme, resolution, t_end, out, sim, dict(overrides or {}), int(checkpoint_every), jit)
     run.start()
     return run.loop(quiet, t0)
@@ -118,7 +137,8 @@ def restart_case(directory, t_end=None, out=None, quiet=True):
         if t_end != meta["t_end"] and not t_end > t_ck:
             raise ParameterError("--t-end", t_end, f"> {t_ck!r} s, the time of the checkpoint {path}")
     out = out or directory
-    os.makedirs(out, exist_ok=True)
+    check_out(out)
+    make_out(out)
     t0 = time.perf_counter()
     jit = CompileTimer().start()
     try:

@@ -17,7 +17,10 @@ def test_params_lists_every_set_name_with_its_default_and_documented_range(case,
     p = CASES[case].Params()
     for ln in lines:
         name, default = ln.split()[:2]
-        assert default == str(getattr(p, name)).split()[0], (case, name)
+        # printed as --set writes it, and --set takes it back to the default (issue 31, item 9)
+        assert default == cli.set_syntax(getattr(p, name)), (case, name)
+        back = CASES[case].Params.from_overrides({name: cli.parse_value(default)})
+        assert getattr(back, name) == getattr(p, name), (case, name, default)
         rest = ln.split(None, 4)
         assert len(rest) == 5 and rest[3] != "-" and rest[4].strip(), (case, ln)     # a range and a meaning
 
@@ -36,3 +39,39 @@ def test_run_help_is_the_documented_meaning(capsys):
 def test_tables_reads_the_document():
     t = tables()
     assert "Common parameters" in t and any(r["name"] == "cfl" for r in t["Common parameters"])
+
+
+def test_version_and_python_m(capsys):
+    import subprocess
+    import sys
+    from consph import __version__
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"consph {__version__}"
+    p = subprocess.run([sys.executable, "-m", "consph", "cases"], capture_output=True, text=True)
+    assert p.returncode == 0 and "dam-break" in p.stdout
+
+
+def test_unknown_set_name_suggests_the_nearest(capsys):
+    assert cli.main(["run", "dam-break", "--set", "cfll=0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean cfl?" in err and len(err.strip().splitlines()) == 1
+
+
+def test_non_finite_value_is_refused_as_not_finite(capsys):
+    assert cli.main(["run", "dam-break", "--set", "nu=inf"]) == 2
+    assert "allowed finite, >= 0" in capsys.readouterr().err
+
+
+def test_out_naming_a_file_is_refused_in_one_line(tmp_path, capsys):
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    assert cli.main(["run", "dam-break", "--resolution", "8", "--t-end", "0.01", "--out", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'--out'" in err and "a file of that name exists" in err and len(err.splitlines()) == 1
+
+
+def test_a_refused_run_leaves_no_out_folder(tmp_path, capsys):
+    out = tmp_path / "never"
+    assert cli.main(["run", "dam-break", "--resolution", "2", "--out", str(out)]) == 2      # below the range
+    assert not out.exists()
