@@ -29,6 +29,13 @@ def parse_value(text):
     return text
 
 
+def _number(v):
+    try:
+        return f"{float(v):.4g}"
+    except (TypeError, ValueError):
+        return "not measured"
+
+
 def set_syntax(value):
     """``value`` written as --set takes it back (parse_value): none, true / false, [a,b], or the value itself."""
     if value is None:
@@ -148,7 +155,7 @@ def main(argv=None):
                              executor=executor_from_spec(args.executor, args.jobs))
             for r in rows:
                 print(f"{r['scheme']:12s} N={r['resolution']:<5} {r['status']:7s} wall {float(r['wall_time_s']):8.2f} s  "
-                      f"{r['headline_error']} = {float(r['headline_value']):.4g}")
+                      f"{r['headline_error']} = {_number(r['headline_value'])}")
             return 0
         if args.cmd == "restart":
             from consph.run.checkpoint import CheckpointError
@@ -165,8 +172,10 @@ def main(argv=None):
                          checkpoint_every=args.checkpoint_every)
         if not args.quiet:
             h = m["headline_error"]
+            v = m["errors"].get(h)
+            value = f"{v:.4g}" if v is not None else "not measured: " + m.get("not_measured", {}).get(h, "no value")
             print(f"{m['case']} {m['scheme']} N={m['resolution']}: {m['n_steps']} steps in {m['wall_time_s']:.1f} s, "
-                  f"{h} = {m['errors'].get(h, float('nan')):.4g}")
+                  f"{h} = {value}")
         return 0
     except ParameterError as exc:
         print(f"consph: error: {exc}", file=sys.stderr)

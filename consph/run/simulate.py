@@ -27,6 +27,7 @@ import time
 import numpy as np
 
 from consph.cases import get_case
+from consph.cases.references import NOT_MEASURED
 from consph.errors import ParameterError, RunFailed, check_range
 from consph.run import checkpoint, memory
 from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
@@ -321,6 +322,7 @@ class _Run:
         wall = self.wall_before + time.perf_counter() - t0
         write_series(os.path.join(self.out, "timeseries.csv"), self.rows)
         self.errors.update(c.finish(self.out, self.rows, self.snaps, p))
+        not_measured = self.errors.pop(NOT_MEASURED, {})
         dts = self.dts or [float("nan")]
         write_state(os.path.join(self.out, "final.npz"), sim)
         timing = self.timing(wall)
@@ -329,6 +331,7 @@ class _Run:
                        particle_steps_per_s=sim.nf * sim.n_steps / wall,
                        particle_steps_per_stepping_s=sim.nf * sim.n_steps / max(timing["stepping_time_s"], 1e-12),
                        errors=self.errors, headline_error=c.headline(p, self.t_end), provenance=provenance())
+        metrics["not_measured"] = not_measured
         if self.restarted_from is not None:
             metrics["restarted_from"] = self.restarted_from
         metrics.update(sim.summary())

@@ -145,6 +145,10 @@ def run_sweep(case, schemes, resolutions, sweeps=None, fixed=None, t_end=None, o
     return rows
 
 
+def _or_nan(v):
+    return float("nan") if v is None else v      # an error not measured (metrics.json "not_measured" says why)
+
+
 def _row(spec, m, sweeps):
     r = {k: spec[k] for k in FIXED}
     r.update({k: spec[k] for k in sweeps})
@@ -154,7 +158,7 @@ def _row(spec, m, sweeps):
              wall_time_s=m.get("wall_time_s"), cpu_time_s=m.get("cpu_time_s", float("nan")), particle_steps_per_s=m.get("particle_steps_per_s", float("nan")),
              peak_memory_mb=m.get("peak_memory_mb", float("nan")), status=m.get("status"),
              headline_error=m.get("headline_error", ""),
-             headline_value=m.get("errors", {}).get(m.get("headline_error", ""), float("nan")))
+             headline_value=_or_nan(m.get("errors", {}).get(m.get("headline_error", ""))))
     for k, v in sorted(m.get("errors", {}).items()):
         r[k] = v
     return r

@@ -111,3 +111,15 @@ def test_constrained_dam_break_stays_inside_tank(tmp_path):
     assert m["constraint_solver"]["max_residual"] <= m["params"]["tol"] and m["n_steps"] > 10
     steps = list(csv.DictReader(open(os.path.join(out, "steps.csv"))))
     assert len(steps) == m["n_steps"] and all(float(r["residual_after"]) <= m["params"]["tol"] for r in steps)
+
+
+@pytest.mark.parametrize("case,key", [("dam-break", "front_rms_rel_koshizuka_oka_1996_experiment_front"),
+                                      ("dam-break-impact", "p_0.2_rms_buchner_2002_2d_dambreak_wall_pressure")])
+def test_a_run_too_short_for_its_reference_reports_no_error(tmp_path, case, key):
+    """A run covering too little of a reference reports null with the reason, not a perfect (or nan) score
+    (issue 31, item 6: --t-end 0.02 gave the front error 0 against the one reference point at T = 0)."""
+    m = run_case(case, scheme="wcsph", resolution=8, t_end=0.02, out=str(tmp_path))
+    assert m["headline_error"] == key and m["errors"][key] is None
+    assert "covers" in m["not_measured"][key]
+    saved = json.load(open(os.path.join(str(tmp_path), "metrics.json")))
+    assert saved["errors"][key] is None and saved["not_measured"][key] == m["not_measured"][key]
