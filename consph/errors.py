@@ -52,3 +52,15 @@ def check_integer(name, value, lo=None, hi=None):
     if int(value) != value:
         raise ParameterError(name, value, "an integer")
     return value
+
+
+class RunInterrupted(RuntimeError):
+    """A run stopped by SIGINT or SIGTERM at the end of a step, its outputs and a checkpoint written (exit 130)."""
+
+    def __init__(self, signal_name, step, t, out):
+        self.signal_name, self.step, self.t, self.out = signal_name, int(step), float(t), out
+        super().__init__(f"interrupted ({signal_name}) after step {step}, t = {t:.6g} s: outputs and a checkpoint "
+                         f"written to {out}; continue with: consph restart {out}")
+
+    def __reduce__(self):
+        return type(self), (self.signal_name, self.step, self.t, self.out)

@@ -13,7 +13,7 @@ import sys
 for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from consph.errors import ParameterError, RunFailed
+from consph.errors import ParameterError, RunFailed, RunInterrupted
 
 
 def parse_value(text):
@@ -183,6 +183,9 @@ def main(argv=None):
     except RunFailed as exc:
         print(f"consph: {exc}", file=sys.stderr)
         return 1
+    except RunInterrupted as exc:
+        print(f"consph: {exc}", file=sys.stderr)
+        return 130
 
 
 # --- consph stability CASE --scheme S (consph.run.stability) -------------------------------------

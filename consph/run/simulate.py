@@ -21,6 +21,8 @@ compilations are timed apart (:class:`consph.run.jit.CompileTimer`): metrics.jso
 import bisect
 import os
 import shutil
+import signal
+import threading
 import sys
 import time
 
@@ -28,7 +30,7 @@ import numpy as np
 
 from consph.cases import get_case
 from consph.cases.references import NOT_MEASURED
-from consph.errors import ParameterError, RunFailed, check_range
+from consph.errors import ParameterError, RunFailed, RunInterrupted, check_range
 from consph.run import checkpoint, memory
 from consph.run.io import VtkSeries, provenance, write_json, write_series, write_state
 from consph.run.jit import CompileTimer
@@ -194,6 +196,24 @@ class _Run:
             self.snaps.append(c.snapshot(sim, p))
 
     # ------------------------------------------------------------------ checkpoints
+    def interrupted(self, signal_name, t0):
+        """A signal arrived during the last step: the state is whole (the step ended). Write what was measured, the
+        pictures of the series so far, the last state and a checkpoint, then raise RunInterrupted."""
+        c, sim, p = self.c, self.sim, self.params
+        wall = self.wall_before + time.perf_counter() - t0
+        self.write_checkpoint(time.perf_counter() - t0)
+        write_series(os.path.join(self.out, "timeseries.csv"), self.rows)
+        write_state(os.path.join(self.out, "interrupted_state.npz"), sim)
+        errors = dict(self.errors)
+        if self.rows:
+            errors.update(c.finish(self.out, self.rows, self.snaps, p))
+        not_measured = errors.pop(NOT_MEASURED, {})
+        write_json(os.path.join(self.out, "metrics.json"), dict(
+            self.meta, status="interrupted", n_steps=sim.n_steps, t_reached=sim.t, errors=errors,
+            not_measured=not_measured, **self.timing(wall), restarted_from=self.restarted_from,
+            provenance=provenance()))
+        raise RunInterrupted(signal_name, sim.n_steps, sim.t, self.out)
+
     def write_checkpoint(self, wall):
         arrays, sim_header = checkpoint.capture(self.sim)
         arrays = dict(arrays, loop__dts=np.asarray(self.dts, dtype=np.float64))
@@ -268,8 +288,11 @@ class _Run:
         self.dt_ref = max(self.dts, default=0.0)
         bar = _progress(self.t_end, sim.t, quiet)
         limits = _pin_blas()
+        stop = _Deferred()
         try:
             while self.k < len(times):
+                if stop.signal is not None:
+                    self.interrupted(stop.signal, t0)
                 tk = times[self.k]
                 stable = sim.stable_dt()
                 self.dt_ref = max(self.dt_ref, stable)
@@ -311,6 +334,7 @@ class _Run:
                 **self.timing(wall), restarted_from=self.restarted_from, provenance=provenance()))
             raise exc from None
         finally:
+            stop.restore()
             if limits is not None:
                 limits.unregister()
             if bar is not None:
@@ -337,6 +361,30 @@ class _Run:
         metrics.update(sim.summary())
         write_json(os.path.join(self.out, "metrics.json"), metrics)
         return metrics
+
+
+class _Deferred:
+    """SIGINT and SIGTERM, while a run steps, only set ``signal`` (the loop stops at the end of the step, its state
+    whole); a second signal acts at once as before.  Only in the main thread, where Python delivers signals."""
+
+    def __init__(self):
+        self.signal, self.saved = None, {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.saved[sig] = signal.signal(sig, self._note)
+
+    def _note(self, signum, frame):
+        if self.signal is not None:              # the second one: the previous behaviour
+            self.restore()
+            signal.raise_signal(signum)
+            return
+        self.signal = signal.Signals(signum).name
+
+    def restore(self):
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        self.saved = {}
 
 
 def _continue_log(n_steps, src, dst):

@@ -28,7 +28,7 @@ import pytest
 import consph
 from consph.cases import CASES
 from consph.cases.base import CaseParams
-from consph.errors import ParameterError, RunFailed
+from consph.errors import ParameterError, RunFailed, RunInterrupted
 from consph.run import cli
 from consph.schemes import SCHEMES
 from consph.schemes.base import ORDERINGS
@@ -803,7 +803,7 @@ def test_failed_run_checks():
 
 def test_exit_statuses(monkeypatch, capsys):
     doc = {int(unquote(r["status"])) for r in rows_of("Exit statuses")}
-    assert doc == {0, 1, 2}, f"docs/conventions.md table 'Exit statuses' lists {sorted(doc)}"
+    assert doc == {0, 1, 2, 130}, f"docs/conventions.md table 'Exit statuses' lists {sorted(doc)}"
     assert cli.main(["run", "poiseuille", "--set", "cfl=2", "--quiet"]) == 2
     assert cli.main(["run", "poiseuille", "--set", "no_such_name=1", "--quiet"]) == 2
     assert cli.main(["run", "no-such-case", "--quiet"]) == 2
@@ -817,6 +817,12 @@ def test_exit_statuses(monkeypatch, capsys):
 
     monkeypatch.setattr(simulate, "run_case", failing)
     assert cli.main(["run", "poiseuille", "--quiet"]) == 1
+
+    def interrupted(*a, **k):
+        raise RunInterrupted("SIGINT", 3, 0.1, "results/x")
+
+    monkeypatch.setattr(simulate, "run_case", interrupted)
+    assert cli.main(["run", "poiseuille", "--quiet"]) == 130
     monkeypatch.setattr(simulate, "run_case", lambda *a, **k: {})
     assert cli.main(["run", "poiseuille", "--quiet"]) == 0
     capsys.readouterr()
