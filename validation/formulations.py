@@ -89,7 +89,7 @@ def main(argv=None):
                 scheme, sets = VARIANTS[n]
                 out = os.path.join(a.out, f"{a.case}_{N}", f"{n}_{k}")
                 m = run_case(a.case, scheme=scheme, resolution=N, t_end=a.t_end, out=out,
-                             overrides={**fixed, **sets})
+                             overrides={**fixed, **sets}, overwrite=True)
                 runs[n].append(m)
                 print(f"N={N} {n} round {k}: {m['status']} {m['wall_time_s']:.2f} s, {m['n_steps']} steps", flush=True)
         base = statistics.median(r["wall_time_s"] for r in runs[names[0]])

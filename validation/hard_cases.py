@@ -62,7 +62,8 @@ def run_one(case, scheme, label, n, t_end, overrides, quick, reuse=False):
             return dict(status="ok", n=n, steps=m["n_steps"], wall=m["wall_time_s"], t_end=m["t_end"],
                         errors=m["errors"])
     try:
-        m = run_case(case, scheme=scheme, resolution=n, t_end=t_end, out=out, overrides=overrides, quiet=True)
+        m = run_case(case, scheme=scheme, resolution=n, t_end=t_end, out=out, overrides=overrides, quiet=True,
+                     overwrite=True)
         return dict(status="ok", n=n, steps=m["n_steps"], wall=m["wall_time_s"], t_end=m["t_end"], errors=m["errors"])
     except RunFailed as exc:
         d = exc.diagnostic

@@ -77,6 +77,7 @@ def _parser():
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=h.get("--set"))
     r.add_argument("--checkpoint-every", type=int, default=0, metavar="K",
                    help=h.get("--checkpoint-every", "write a checkpoint into DIR/checkpoints every K steps (0: none)"))
+    r.add_argument("--overwrite", action="store_true", help=h.get("--overwrite"))
     r.add_argument("--quiet", action="store_true", help=h.get("--quiet"))
     rs = sub.add_parser("restart", help="continue a run from its latest checkpoint")
     rs.add_argument("dir")
@@ -169,7 +170,7 @@ def main(argv=None):
             from consph.run.simulate import run_case
             m = run_case(args.case, scheme=args.scheme, resolution=args.resolution, t_end=args.t_end,
                          out=args.out, overrides=parse_sets(args.set), quiet=args.quiet,
-                         checkpoint_every=args.checkpoint_every)
+                         checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
         if not args.quiet:
             h = m["headline_error"]
             v = m["errors"].get(h)

@@ -71,10 +71,29 @@ def _pin_blas():
     return threadpool_limits(1, user_api="blas")
 
 
-def check_out(out):
-    """ParameterError unless ``out`` is a directory that exists and is writable, or one that can be created."""
+# what a run writes into its folder: another run's (a reused --out) must not mix with it
+RUN_FILES = ("metrics.json", "timeseries.csv", "steps.csv", "final.npz", "failed_state.npz", "interrupted_state.npz")
+RUN_DIRS = ("vtk", "checkpoints")
+
+
+def run_outputs(out):
+    """The paths of a run's outputs in ``out`` (files, folders and its pictures), if any."""
+    if not os.path.isdir(out):
+        return []
+    return [os.path.join(out, n) for n in sorted(os.listdir(out))
+            if n in RUN_FILES or n in RUN_DIRS or n.endswith(".png")]
+
+
+def check_out(out, overwrite=False):
+    """ParameterError unless ``out`` is a directory that exists and is writable, or one that can be created, and
+    holds no other run's outputs (``overwrite``: they are removed once the run is built, :func:`make_out`)."""
     if os.path.exists(out) and not os.path.isdir(out):
         raise ParameterError("--out", out, "a directory (a file of that name exists)")
+    held = run_outputs(out)
+    if held and not overwrite:
+        raise ParameterError("--out", out, "a folder without another run's outputs (it holds "
+                             f"{', '.join(os.path.basename(h) for h in held[:4])}{', ...' if len(held) > 4 else ''}); "
+                             "--overwrite removes them")
     probe = out
     while not os.path.exists(probe):
         probe = os.path.dirname(os.path.abspath(probe))
@@ -82,7 +101,12 @@ def check_out(out):
         raise ParameterError("--out", out, f"a directory that can be written ({probe} is not writable)")
 
 
-def make_out(out):
+def make_out(out, overwrite=False):
+    """Create ``out``; with ``overwrite`` first remove another run's outputs from it (no stale frame or checkpoint
+    stays beside the new run's)."""
+    if overwrite:
+        for path in run_outputs(out):
+            shutil.rmtree(path) if os.path.isdir(path) else os.remove(path)
     try:
         os.makedirs(out, exist_ok=True)
     except OSError as exc:
@@ -90,8 +114,9 @@ def make_out(out):
 
 
 def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides=None, quiet=True,
-             checkpoint_every=0):
-    """Run ``case`` (a name) and return its metrics dict; see the module docstring."""
+             checkpoint_every=0, overwrite=False):
+    """Run ``case`` (a name) and return its metrics dict; see the module docstring.  ``out`` must not hold another
+    run's outputs unless ``overwrite`` (which removes them)."""
     c = get_case(case)
     scheme = scheme or c.default_scheme
     cls = get_scheme(scheme)
@@ -102,7 +127,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     if int(checkpoint_every) != checkpoint_every:
         raise ParameterError("checkpoint_every", checkpoint_every, "an integer >= 0 (steps)")
     out = out or os.path.join("results", c.name)
-    check_out(out)
+    check_out(out, overwrite)
     t0 = time.perf_counter()
     jit = CompileTimer().start()
     try:
@@ -112,7 +137,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     except BaseException:
         jit.stop()
         raise
-    make_out(out)                       # only once the run is built: a refused run leaves no folder behind
+    make_out(out, overwrite)            # only once the run is built: a refused run leaves no folder behind
     run = _Run(c, params, scheme, resolution, t_end, out, sim, dict(overrides or {}), int(checkpoint_every), jit)
     run.start()
     return run.loop(quiet, t0)
@@ -140,7 +165,8 @@ def restart_case(directory, t_end=None, out=None, quiet=True):
         if t_end != meta["t_end"] and not t_end > t_ck:
             raise ParameterError("--t-end", t_end, f"> {t_ck!r} s, the time of the checkpoint {path}")
     out = out or directory
-    check_out(out)
+    same = os.path.abspath(out) == os.path.abspath(directory)
+    check_out(out, overwrite=same)      # continuing in place keeps the run's own outputs; another folder must be free
     make_out(out)
     t0 = time.perf_counter()
     jit = CompileTimer().start()

@@ -56,7 +56,7 @@ def run_trial(case, scheme, resolution, t_end, overrides, out):
     row = {"status": "ok", "check": "", "step": None, "t": None, "particle": None, "detail": ""}
     try:
         m = run_case(case, scheme=scheme, resolution=resolution, t_end=t_end, out=out, overrides=overrides,
-                     quiet=True)
+                     quiet=True, overwrite=True)                             # the search's own trial folder
         row.update(n_steps=m["n_steps"], dt_mean=m["t_end"] / m["n_steps"], dt_max=m["dt"]["max"],
                    t_end=m["t_end"], h=m["params"]["h"])
     except RunFailed as exc:

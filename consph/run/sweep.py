@@ -85,7 +85,7 @@ def _one(case, spec, t_end, fixed, path):
     cpu0 = time.process_time()
     try:
         m = run_case(case, scheme=spec["scheme"], resolution=spec["resolution"], t_end=t_end, out=path,
-                     overrides=overrides, quiet=True)
+                     overrides=overrides, quiet=True, overwrite=True)       # the sweep's own folder: a point redone
     except RunFailed:
         m = json.load(open(os.path.join(path, "metrics.json")))
     # CPU time of run_case (all threads, user + system): what contention from other jobs on

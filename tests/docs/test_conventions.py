@@ -855,7 +855,7 @@ def test_stability_outputs(tmp_path, monkeypatch, capsys):
     import consph.run.simulate as simulate
     from consph.run.stability import stability
 
-    def fake_run(case, scheme=None, resolution=None, t_end=None, out=None, overrides=None, quiet=True):
+    def fake_run(case, scheme=None, resolution=None, t_end=None, out=None, overrides=None, quiet=True, overwrite=False):
         ov = overrides or {}
         if ov.get("cfl", 0.25) > 0.3 or ov.get("c0_factor", 10.0) < 3.0:
             raise RunFailed("nan", 3, 1e-4, 5, "stand-in", "none")

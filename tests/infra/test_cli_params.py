@@ -1,6 +1,9 @@
 """`consph params CASE` and `consph run --help` read docs/conventions.md: every --set name of every case
 is listed with its case default and a documented range and meaning; every run option's help is its
 documented meaning."""
+import json
+import os
+
 import pytest
 
 from consph.cases import CASES
@@ -75,3 +78,24 @@ def test_a_refused_run_leaves_no_out_folder(tmp_path, capsys):
     out = tmp_path / "never"
     assert cli.main(["run", "dam-break", "--resolution", "2", "--out", str(out)]) == 2      # below the range
     assert not out.exists()
+
+
+def test_out_holding_another_run_is_refused_unless_overwrite(tmp_path, capsys):
+    """A second case into the same --out is refused (exit 2, one line); --overwrite removes the first run's files,
+    its VTU frames and checkpoints included, before writing its own (issue 31, item 3)."""
+    out = str(tmp_path / "run")
+    assert cli.main(["run", "dam-break", "--scheme", "wcsph", "--resolution", "8", "--t-end", "0.05", "--out", out,
+                     "--checkpoint-every", "5", "--quiet"]) == 0
+    first = set(os.listdir(os.path.join(out, "vtk")))
+    assert cli.main(["run", "hydrostatic", "--scheme", "wcsph", "--resolution", "8", "--t-end", "0.02", "--out", out,
+                     "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'--out'" in err and "--overwrite" in err and len(err.splitlines()) == 1
+    assert json.load(open(os.path.join(out, "metrics.json")))["case"] == "dam-break"        # untouched
+    assert cli.main(["run", "hydrostatic", "--scheme", "wcsph", "--resolution", "8", "--t-end", "0.02", "--out", out,
+                     "--overwrite", "--quiet"]) == 0
+    assert json.load(open(os.path.join(out, "metrics.json")))["case"] == "hydrostatic"
+    assert not os.path.exists(os.path.join(out, "checkpoints"))                             # none of the first run's
+    pvd = open(os.path.join(out, "vtk", "particles.pvd")).read()
+    assert all(f in pvd for f in os.listdir(os.path.join(out, "vtk")) if f.endswith(".vtu"))  # no stale frame
+    assert first                                                                             # the first run had frames
