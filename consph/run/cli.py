@@ -95,7 +95,20 @@ def _parser():
     w.add_argument("--jobs", type=int, default=1)
     w.add_argument("--executor", default="local", help="local, dask:ADDRESS or mpi")
     w.add_argument("--out", default=None)
+    for parser, cmd in ((rs, "restart"), (w, "sweep"), (sub.choices["stability"], "stability")):
+        _document(parser, cmd)
     return ap
+
+
+def _document(parser, cmd):
+    """Each option of ``parser`` gets its meaning from docs/conventions.md's table 'consph CMD' as its help."""
+    from consph.run.docs import option_help
+    docs = option_help(cmd)
+    for action in parser._actions:
+        names = action.option_strings or [action.dest.upper()]
+        text = next((docs[n] for n in sorted(names, key=len, reverse=True) if n in docs), None)
+        if text is not None:
+            action.help = text
 
 
 def _params(case):

@@ -99,3 +99,14 @@ def test_out_holding_another_run_is_refused_unless_overwrite(tmp_path, capsys):
     pvd = open(os.path.join(out, "vtk", "particles.pvd")).read()
     assert all(f in pvd for f in os.listdir(os.path.join(out, "vtk")) if f.endswith(".vtu"))  # no stale frame
     assert first                                                                             # the first run had frames
+
+
+@pytest.mark.parametrize("cmd", ["restart", "sweep", "stability"])
+def test_every_command_help_is_the_documented_meaning(cmd, capsys):
+    with pytest.raises(SystemExit):
+        cli.main([cmd, "--help"])
+    out = "".join(capsys.readouterr().out.split())
+    docs = option_help(cmd)
+    assert docs, cmd
+    for option, meaning in docs.items():
+        assert "".join(meaning.replace("%%", "%").split()) in out, (cmd, option)
