@@ -13,6 +13,7 @@ import os
 from consph.errors import ParameterError
 
 BASE = 250e6          # the interpreter, numpy, numba and LLVM (B)
+PRECHECK_MARGIN = 1.2  # the extrapolated estimate's margin (precheck)
 
 
 def pairs_per_row(scene, skin):
@@ -40,6 +41,32 @@ def available():
         return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+def precheck(build, scheme_cls, skin, resolution, probe=16, have=None):
+    """Refuse (ParameterError naming the resolution) before the scene is placed: the particle count is extrapolated
+    from the case's scenes at resolutions ``probe`` and 2 ``probe`` (``build(n)``) as a N^dim + b N^(dim - 1), the
+    fluid's volume and the walls' layers; the scene's own check (:func:`check`) follows once it is built.  Returns
+    the estimate (B), or None when ``resolution`` is within 4 probe (the build itself is small).  The extrapolation
+    ran 0.5-12 % under the built scene's estimate (dam break N = 200 and 400, dam-break-3d N = 40), so a run is refused
+    here when PRECHECK_MARGIN times it exceeds the memory available."""
+    if resolution <= 4 * probe:
+        return None
+    s0, s1 = build(probe), build(2 * probe)
+    d, n0, n1 = s0.dim, s0.particles.n, s1.particles.n
+    # n0 = a p^d + b p^(d-1), n1 = a (2p)^d + b (2p)^(d-1)  =>  a = (n1 - 2^(d-1) n0) / (2^(d-1) p^d)
+    a = max((n1 - 2 ** (d - 1) * n0) / (2 ** (d - 1) * probe ** d), 0.0)
+    b = max((n0 - a * probe ** d) / probe ** (d - 1), 0.0)
+    n = a * resolution ** d + b * resolution ** (d - 1)
+    per_particle, per_pair = scheme_cls.MEMORY
+    need = BASE + n * (per_particle + per_pair * pairs_per_row(s0, skin))
+    have = available() if have is None else have
+    if have is not None and PRECHECK_MARGIN * need > have:
+        raise ParameterError("resolution", resolution,
+                             f"a smaller one: about {n:.3g} particles (extrapolated from N = {probe}, {2 * probe}) need an estimated "
+                             f"{need / 2 ** 30:.1f} GiB ({scheme_cls.name}; {PRECHECK_MARGIN * need / 2 ** 30:.1f} GiB "
+                             f"with the extrapolation's margin), this machine has {have / 2 ** 30:.1f} GiB available")
+    return need
 
 
 def check(scheme_cls, scene, skin, resolution, have=None):

@@ -130,9 +130,11 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     check_out(out, overwrite)
     t0 = time.perf_counter()
     jit = CompileTimer().start()
+    skin = cls.default_skin() if params.skin is None else params.skin
     try:
+        memory.precheck(lambda n: c.scene(params, n), cls, skin, resolution)
         scene = c.scene(params, resolution)
-        memory.check(cls, scene, cls.default_skin() if params.skin is None else params.skin, resolution)
+        memory.check(cls, scene, skin, resolution)
         sim = cls.from_case(scene, params)
     except BaseException:
         jit.stop()

@@ -41,3 +41,27 @@ def test_a_run_too_large_is_refused_before_it_allocates(tmp_path, monkeypatch):
         run_case(case="dam-break", scheme="constrained", resolution=400, t_end=0.01, out=str(tmp_path))
     assert "GiB" in str(e.value)
     run_case(case="dam-break", scheme="wcsph", resolution=8, t_end=0.002, out=str(tmp_path / "small"))
+
+
+def test_precheck_extrapolates_the_particle_count_before_placing_them():
+    """issue 31, item 5: the estimate from two small builds is within 15 % of the built scene's, and a resolution
+    that cannot fit is refused before its particles are placed (it raised numpy's MemoryError at N = 100000)."""
+    from consph.cases import get_case
+    from consph.run import memory
+    from consph.schemes import get_scheme
+    for case, scheme, N in (("dam-break", "constrained", 200), ("dam-break-3d", "wcsph", 40)):
+        c = get_case(case)
+        p = c.Params().for_scheme(scheme)
+        cls = get_scheme(scheme)
+        pre = memory.precheck(lambda n: c.scene(p, n), cls, 0.3, N, probe=8, have=1e18)
+        built = memory.estimate(cls, c.scene(p, N), 0.3)
+        assert abs(pre / built - 1) < 0.15, (case, pre, built)
+        with pytest.raises(ParameterError, match="resolution"):
+            memory.precheck(lambda n: c.scene(p, n), cls, 0.3, N, probe=8, have=0.5 * built)
+
+
+def test_run_of_an_impossible_resolution_is_refused_not_allocated(tmp_path):
+    from consph.run.simulate import run_case
+    with pytest.raises(ParameterError, match="extrapolated"):
+        run_case("dam-break", resolution=100000, out=str(tmp_path / "big"))
+    assert not (tmp_path / "big").exists()
