@@ -159,13 +159,37 @@ def surge_front(sim, sign=1.0):
     return float(sign * (last + 0.5 * dx))
 
 
+FULL_SUPPORT = 0.05     # the largest neighbour offset, in kernel supports, of a particle whose support counts as full
+
+
+def full_support(sim, threshold=FULL_SUPPORT):
+    """(n_fluid,) bool: the fluid particles whose kernel support is full, judged by geometry alone: the
+    kernel-weighted mean offset of the neighbours (fluid and walls), |sum_b W_ab (x_b - x_a)| / sum_b W_ab, is
+    below ``threshold`` supports (0 inside a uniform lattice, compressed or expanded; about half a support at a free
+    surface; the position-divergence idea of Lee et al. 2008).  Non-periodic scenes (the dam breaks)."""
+    from scipy.spatial import cKDTree
+    s, nf = sim.scene, sim.nf
+    pairs = cKDTree(sim.x[:nf]).sparse_distance_matrix(cKDTree(sim.x), s.support, output_type="ndarray")
+    # (i, j, r) with the self pairs (r = 0) included: x[:nf] is part of x
+    w = s.kernel.W(pairs["v"], s.h, s.dim)
+    d = sim.x[pairs["j"]] - sim.x[pairs["i"]]
+    off = np.stack([np.bincount(pairs["i"], weights=w * d[:, k], minlength=nf) for k in range(s.dim)], axis=1)
+    return np.linalg.norm(off, axis=1) / np.bincount(pairs["i"], weights=w, minlength=nf) < threshold * s.support
+
+
 def fluid_budget(sim, g):
     """The timeseries columns of water under gravity g (m/s^2, along -y): the fluid's kinetic energy, its
-    potential energy m g y (J, per metre in 2D) and max abs(rho / rho0 - 1)."""
+    potential energy m g y (J, per metre in 2D), and its density error relative to the density the scheme holds
+    (WCSPH rho0, constrained its constraint's reference), the same measure for both schemes: ``rho_err_max``, max
+    abs(rho / rho0 - 1) over the fluid whose support is full (:func:`full_support`: a summation density's deficit at
+    a free surface is no density error), and ``compression_max``, max(rho / rho0 - 1, 0) over all the fluid."""
     nf = sim.nf
+    rel = sim.rho[:nf] / getattr(sim, "rho0", sim.scene.rho0) - 1.0
+    full = full_support(sim)
     return {"E_kin": kinetic_energy(sim),
             "E_pot": float(np.sum(sim.m[:nf] * g * sim.x[:nf, 1])),
-            "rho_err_max": float(np.max(np.abs(sim.rho[:nf] / sim.scene.rho0 - 1.0)))}
+            "rho_err_max": float(np.max(np.abs(rel[full]))) if full.any() else 0.0,
+            "compression_max": float(max(np.max(rel), 0.0))}
 
 
 def _coerce(name, value, f):

@@ -123,3 +123,16 @@ def test_a_run_too_short_for_its_reference_reports_no_error(tmp_path, case, key)
     assert "covers" in m["not_measured"][key]
     saved = json.load(open(os.path.join(str(tmp_path), "metrics.json")))
     assert saved["errors"][key] is None and saved["not_measured"][key] == m["not_measured"][key]
+
+
+def test_density_error_column_means_the_same_for_both_schemes(tmp_path):
+    """issue 31, item 1: at t = 0 the constrained scheme's rho_err_max read 0.419 (its summation density's deficit at
+    the free surface) against WCSPH's 0.0092; over the particles whose support is full both read a density error,
+    and compression_max is the compression of both."""
+    first = {}
+    for scheme in ("wcsph", "constrained"):
+        out = str(tmp_path / scheme)
+        run_case("dam-break", scheme=scheme, resolution=20, t_end=0.01, out=out)
+        first[scheme] = next(csv.DictReader(open(os.path.join(out, "timeseries.csv"))))
+    for scheme, row in first.items():
+        assert float(row["rho_err_max"]) < 0.03 and 0.0 <= float(row["compression_max"]) < 0.02, (scheme, row)
