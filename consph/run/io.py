@@ -28,14 +28,22 @@ def provenance():
         osqp_v = getattr(osqp, "__version__", "unknown")
     except ImportError:
         osqp_v = None
-    commit = None
+    commit = dirty = None
     try:
         here = os.path.dirname(os.path.abspath(__file__))
         commit = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=5).stdout.strip() or None
+        if commit:
+            # tracked files changed against the commit (untracked files, e.g. results/, do not count)
+            status = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"],
+                                    capture_output=True, text=True, timeout=5)
+            dirty = bool(status.stdout.strip()) if status.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         pass
-    return {"consph": __version__, "git_commit": commit, "python": platform.python_version(),
+    import datetime
+    return {"consph": __version__, "git_commit": commit, "git_dirty": dirty,
+            "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__, "osqp": osqp_v,
             "threads": numba.get_num_threads(), "cpu_target": cpu_target(), "platform": platform.platform(),
             "argv": sys.argv}

@@ -119,3 +119,18 @@ def test_read_series_inverts_write_series(tmp_path):
     back = read_series(path)
     assert [list(r) for r in back] == [list(r) for r in rows]
     assert all(abs(b[k] - r[k]) <= 1e-8 * max(abs(r[k]), 1.0) for b, r in zip(back, rows) for k in r)
+
+
+def test_provenance_has_dirty_flag_and_timestamp():
+    """issue 31, item 13: provenance says whether the checkout's tracked files differ from its commit, and when."""
+    import datetime
+    import subprocess
+    from consph.run.io import provenance
+    p = provenance()
+    t = datetime.datetime.fromisoformat(p["timestamp"])
+    assert abs((datetime.datetime.now(datetime.timezone.utc) - t).total_seconds()) < 60
+    if p["git_commit"]:
+        here = os.path.dirname(os.path.abspath(__file__))
+        st = subprocess.run(["git", "-C", here, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                            text=True)
+        assert p["git_dirty"] is bool(st.stdout.strip())
