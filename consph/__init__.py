@@ -13,3 +13,9 @@ __version__ = "0.1.0"
 # from consph.sph.loops.over_rows' row blocks: two threads ran no faster than one (docs/decisions.md,
 # "Vectorised pair loops"); set before numba starts its threads, a value of the user's own kept
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def load(directory):
+    """A run's outputs read back (consph.run.results.Run): metrics, timeseries, steps, VTU frames, final state."""
+    from consph.run.results import load as _load
+    return _load(directory)

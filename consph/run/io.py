@@ -157,7 +157,8 @@ class VtkSeries:
         x[:, :sim.x.shape[1]] = o(sim.x)
         v = np.zeros_like(x)
         v[:, :sim.v.shape[1]] = o(sim.v)
-        data = {"velocity": v, "rho": o(sim.rho), "p": o(sim.pressure()), "kind": o(sim.kind).astype(np.int32)}
+        data = {"velocity": v, "rho": o(sim.rho), "p": o(sim.pressure()), "kind": o(sim.kind).astype(np.int32),
+                "mass": o(sim.m), "id": np.arange(sim.x.shape[0], dtype=np.int32)}
         path = write_points_vtu(base, x, data)
         self.files.append((path, sim.t))
         group = VtkGroup(os.path.join(self.dir, self.name))
