@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
-def load(directory):
+def load(directory: str):
     """A run's outputs read back (consph.run.results.Run): metrics, timeseries, steps, VTU frames, final state."""
     from consph.run.results import load as _load
     return _load(directory)

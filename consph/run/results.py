@@ -103,6 +103,6 @@ class Run:
         return f"Run({self.dir!r}: {m.get('case')} {m.get('scheme')} N={m.get('resolution')}, {m.get('status')})"
 
 
-def load(directory):
+def load(directory: str) -> Run:
     """The outputs of the run in ``directory`` (a :class:`Run`)."""
     return Run(directory)

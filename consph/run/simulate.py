@@ -113,8 +113,9 @@ def make_out(out, overwrite=False):
         raise ParameterError("--out", out, f"a directory that can be created ({exc.strerror})") from None
 
 
-def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides=None, quiet=True,
-             checkpoint_every=0, overwrite=False):
+def run_case(case: str, scheme: str | None = None, resolution: int | None = None, t_end: float | None = None,
+             out: str | None = None, overrides: dict | None = None, quiet: bool = True, checkpoint_every: int = 0,
+             overwrite: bool = False) -> dict:
     """Run ``case`` (a name) and return its metrics dict; see the module docstring.  ``out`` must not hold another
     run's outputs unless ``overwrite`` (which removes them)."""
     c = get_case(case)
@@ -145,7 +146,7 @@ def run_case(case, scheme=None, resolution=None, t_end=None, out=None, overrides
     return run.loop(quiet, t0)
 
 
-def restart_case(directory, t_end=None, out=None, quiet=True):
+def restart_case(directory: str, t_end: float | None = None, out: str | None = None, quiet: bool = True) -> dict:
     """Continue the run in ``directory`` from its newest intact checkpoint; returns its metrics dict.
 
     ``t_end`` (s) may extend the run (default: the run's own t_end); ``out`` (default

@@ -24,9 +24,11 @@ A scheme owns the state of one :class:`~consph.sph.scene.Scene` and exposes
 A new scheme is one module with a subclass and one line in :data:`consph.schemes.SCHEMES`.
 """
 import abc
+import math
 
 import numpy as np
 
+from consph.errors import ParameterError
 from consph.registry import Registry
 from consph.schemes import timestep
 from consph.sph.motion import move_bodies
@@ -43,6 +45,13 @@ def in_scene_order(a, ids):
     out[ids] = a
     return out
 
+
+
+def check_dt(dt):
+    """ParameterError unless the step ``dt`` (s) is a finite number > 0: every scheme's step() starts with it."""
+    if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
+        raise ParameterError("dt", dt, "finite, > 0 (s)")
+    return dt
 
 class Scheme(abc.ABC):
     """Base class of the integrators; see the module docstring for the contract."""

@@ -30,6 +30,7 @@ from consph.sph.neighbours import VerletList
 from consph.sph.rates import density_gradient, fluid_rates, ramp_body, viscous_eigenvalue
 from consph.sph.shifting import shift
 from consph.sph.terms import FreeSurface, RatesContext, Shifting, Walls, pack_rates
+from consph.schemes.base import check_dt
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,6 +132,7 @@ class WCSPH(Scheme):
 
     def step(self, dt):
         """Advance by ``dt`` (s)."""
+        check_dt(dt)
         b = self.scene.box
         # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n, rho^{n+1/2}
         predict(self.nf, dt, self.x, self.v, self.f, self.rho, self.drho, self.kind, b.lo, b.length, b.periodic)

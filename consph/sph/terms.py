@@ -107,6 +107,8 @@ class Gravity:
 
     def __post_init__(self):
         check_range("Gravity.ramp", self.ramp, 0.0)
+        for a, g in enumerate(self.g):
+            check_range(f"Gravity.g[{a}]", g)
 
     def factor(self, t):
         """The ramp factor in [0, 1] at time t (s)."""

@@ -137,3 +137,22 @@ def test_cli_exit_status_1_for_failed_run(tmp_path, capsys):
                "--set", "rho_err_bound=1e-12", "--quiet"])
     assert rc == 1
     assert "density" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("scheme", ["wcsph", "constrained"])
+@pytest.mark.parametrize("dt", [-1e-3, 0.0, float("nan"), float("inf")])
+def test_step_refuses_a_bad_dt(scheme, dt):
+    """issue 31, item 11: step(-1e-3) and step(nan) were accepted."""
+    from consph.cases import get_case
+    from consph.schemes import get_scheme
+    c = get_case("dam-break")
+    p = c.Params().for_scheme(scheme)
+    sim = get_scheme(scheme).from_case(c.scene(p, 8), p)
+    with pytest.raises(ParameterError, match="'dt'"):
+        sim.step(dt)
+    assert sim.n_steps == 0
+
+
+def test_gravity_refuses_a_non_finite_component():
+    with pytest.raises(ParameterError, match=r"Gravity.g\[1\]"):
+        sc.Gravity((0.0, float("nan")))

@@ -77,6 +77,7 @@ from consph.schemes.integrate import advance
 from consph.sph.kernels import kernel_id, w_q
 from consph.sph.neighbours import pair_delta
 from consph.sph.rates import ramp_body
+from consph.schemes.base import check_dt
 
 # the peer's neighbour count below which a row is left out (SPlisHSPlasH 2.19, DFSPH: 7 in 2D, 20 in 3D), for its
 # support of two particle spacings; scaled to this scene's support by the volume ratio (``min_neighbours``)
@@ -266,6 +267,7 @@ class DF(Constrained):
     # ------------------------------------------------------------------ the step
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
+        check_dt(dt)
         s, b, prm, nf, nc = self.scene, self.scene.box, self.params, self.nf, self.nc
         t0 = time.perf_counter()
         sv = self.solver

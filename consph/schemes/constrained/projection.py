@@ -47,6 +47,7 @@ from consph.schemes.constrained.constraints import j_pairs, j_u
 from consph.schemes.integrate import correct, predict
 from consph.sph.rates import ramp_body
 from consph.sph.shifting import shift
+from consph.schemes.base import check_dt
 
 
 @njit(cache=True)
@@ -68,6 +69,7 @@ class Projection(Constrained):
 
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid."""
+        check_dt(dt)
         b = self.scene.box
         # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n (f^n carries lam^n)
         predict(self.nf, dt, self.x, self.v, self.f, self.rho, None, self.kind, b.lo, b.length, b.periodic)

@@ -51,6 +51,7 @@ from consph.schemes.integrate import advance
 from consph.sph.boundaries import wall_pressure
 from consph.sph.mls import mls_linear
 from consph.sph.rates import ramp_body
+from consph.schemes.base import check_dt
 
 
 class Spook(Constrained):
@@ -116,6 +117,7 @@ class Spook(Constrained):
 
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
+        check_dt(dt)
         s, b, prm, nf, nc = self.scene, self.scene.box, self.params, self.nf, self.nc
         # 1. the constraints at r^n: sigma^n = rho(r^n) / rho0 - 1 (summation density, Ellero et al. 2007, Eq. 20)
         nl = self.neighbour_lists()
