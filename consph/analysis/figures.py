@@ -40,11 +40,12 @@ def draw_all(out, rows, case):
     name = next((r["headline_error"] for r in rows if r.get("headline_error")), "error")
     fig, ax = plt.subplots(figsize=(5, 4))
     for s, rs in groups.items():
-        w, e = [_f(r["wall_time_s"]) for r in rs], [_f(r["headline_value"]) for r in rs]
+        w, e = [_f(r.get("run_time_s", r["wall_time_s"])) for r in rs], [_f(r["headline_value"]) for r in rs]
         ax.loglog(w, e, "o-", label=s)
         for r, wi, ei in zip(rs, w, e):
             ax.annotate(f"N={r['resolution']}", (wi, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    ax.set(xlabel="wall time (s)", ylabel=name, title=f"{case}: error against wall time")
+    ax.set(xlabel="run time (s), numba's compilation and cache loads left out", ylabel=name,
+           title=f"{case}: error against run time")
     ax.legend(), ax.grid(alpha=0.3, which="both")
     fig.tight_layout(), fig.savefig(os.path.join(out, "pareto.png"), dpi=120), plt.close(fig)
 
@@ -61,11 +62,11 @@ def draw_all(out, rows, case):
     fig, ax = plt.subplots(figsize=(5, 4))
     for s, rs in groups.items():
         n = [_f(r["n_fluid"]) for r in rs]
-        t = [_f(r["wall_time_s"]) / max(_f(r["n_steps"]), 1.0) for r in rs]
+        t = [_f(r.get("run_time_s", r["wall_time_s"])) / max(_f(r["n_steps"]), 1.0) for r in rs]
         k, _ = fit_power(n, t)
         fits[f"step_time_exponent_{s}"] = k
         ax.loglog(n, t, "o-", label=f"{s}: N^{k:.2f}")
-    ax.set(xlabel="fluid particles", ylabel="wall time per step (s)", title=f"{case}: cost per step")
+    ax.set(xlabel="fluid particles", ylabel="run time per step (s), JIT left out", title=f"{case}: cost per step")
     ax.legend(), ax.grid(alpha=0.3, which="both")
     fig.tight_layout(), fig.savefig(os.path.join(out, "cost.png"), dpi=120), plt.close(fig)
     return fits

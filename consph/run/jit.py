@@ -47,6 +47,8 @@ from numba.core import event as _ev
 
 __all__ = ["CompileTimer"]
 
+from consph import jitclock  # noqa: E402
+
 COMPILE = "numba:compile"
 LOCK = "numba:compiler_lock"
 
@@ -200,6 +202,7 @@ class CompileTimer:
         s.lock_depth -= 1
         if s.lock_depth == 0:
             dt = time.perf_counter() - s.lock_t0
+            jitclock.add(dt)
             with self._mutex:
                 self.lock_seconds += dt
                 if not s.compiled:

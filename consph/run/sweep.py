@@ -22,7 +22,7 @@ import numpy as np
 from consph.errors import ParameterError, check_range
 
 FIXED = ["scheme", "resolution"]
-COLUMNS = ["n_fluid", "n_wall", "n_steps", "dt_min", "dt_max", "wall_time_s", "cpu_time_s", "particle_steps_per_s",
+COLUMNS = ["n_fluid", "n_wall", "n_steps", "dt_min", "dt_max", "wall_time_s", "run_time_s", "cpu_time_s", "particle_steps_per_s",
            "peak_memory_mb", "status", "headline_error", "headline_value"]
 # measured by the worker process, kept beside metrics.json (one number per file)
 RESOURCES = ("peak_memory_mb", "cpu_time_s")
@@ -145,6 +145,13 @@ def run_sweep(case, schemes, resolutions, sweeps=None, fixed=None, t_end=None, o
     return rows
 
 
+def _run_time(m):
+    """wall_time_s less numba's compilations and cache loads (metrics.json compile.jit_time_s): what the runs' cost
+    figures fit (issue 31, item 7)."""
+    w, jit = m.get("wall_time_s"), (m.get("compile") or {}).get("jit_time_s")
+    return float("nan") if w is None or jit is None else w - jit
+
+
 def _or_nan(v):
     return float("nan") if v is None else v      # an error not measured (metrics.json "not_measured" says why)
 
@@ -155,7 +162,7 @@ def _row(spec, m, sweeps):
     dt = m.get("dt") or {}
     r.update(n_fluid=m.get("n_fluid"), n_wall=m.get("n_wall"), n_steps=m.get("n_steps"),
              dt_min=dt.get("min", float("nan")), dt_max=dt.get("max", float("nan")),
-             wall_time_s=m.get("wall_time_s"), cpu_time_s=m.get("cpu_time_s", float("nan")), particle_steps_per_s=m.get("particle_steps_per_s", float("nan")),
+             wall_time_s=m.get("wall_time_s"), run_time_s=_run_time(m), cpu_time_s=m.get("cpu_time_s", float("nan")), particle_steps_per_s=m.get("particle_steps_per_s", float("nan")),
              peak_memory_mb=m.get("peak_memory_mb", float("nan")), status=m.get("status"),
              headline_error=m.get("headline_error", ""),
              headline_value=_or_nan(m.get("errors", {}).get(m.get("headline_error", ""))))

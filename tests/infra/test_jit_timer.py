@@ -2,6 +2,7 @@
 import itertools
 
 import numpy as np
+import pytest
 from numba import njit
 
 from consph.run.jit import CompileTimer
@@ -99,3 +100,21 @@ def test_disk_cache_load_is_not_a_compilation(tmp_path):
     assert second["n_compilations"] == 0 and second["compile_time_s"] == 0
     assert second["n_cache_loads"] >= 1 and second["cache_load_time_s"] > 0
     assert second["jit_time_s"] >= second["cache_load_time_s"]
+
+
+@pytest.mark.slow
+def test_solve_time_leaves_the_jit_out(tmp_path):
+    """issue 31, item 7: step 1's solve held its compilation (solve_s 12.85 s against a 0.90 s stepping time).  A
+    run from a cold cache (a fresh NUMBA_CACHE_DIR, in a subprocess) now sums solve_s within its stepping time."""
+    import json
+    import os
+    import subprocess
+    import sys
+    out = tmp_path / "run"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    p = subprocess.run([sys.executable, "-m", "consph", "run", "dam-break", "--scheme", "constrained", "--resolution",
+                        "8", "--t-end", "0.05", "--out", str(out), "--quiet"], env=env, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["compile"]["compile_time_s"] > 1.0                                    # it did compile
+    assert m["constraint_solver"]["solve_s"] <= m["stepping_time_s"]

@@ -32,7 +32,12 @@ def test_two_point_sweep_writes_csv_and_figures(tmp_path):
     fits = draw_all(out, rows, "poiseuille")
     n = [float(r["resolution"]) for r in rows]
     assert np.isclose(fits["order_wcsph"], -fit_power(n, [float(r["headline_value"]) for r in rows])[0])
-    per_step = [float(r["wall_time_s"]) / float(r["n_steps"]) for r in rows]
+    # the cost is the run time, numba's compilation and cache loads left out (issue 31, item 7)
+    for r in rows:
+        m = json.load(open(os.path.join(run_dir(out, {"scheme": "wcsph", "resolution": int(r["resolution"]),
+                                                       "cfl": 0.2}), "metrics.json")))
+        assert float(r["run_time_s"]) == m["wall_time_s"] - m["compile"]["jit_time_s"]
+    per_step = [float(r["run_time_s"]) / float(r["n_steps"]) for r in rows]
     assert np.isclose(fits["step_time_exponent_wcsph"], fit_power([float(r["n_fluid"]) for r in rows], per_step)[0])
 
 

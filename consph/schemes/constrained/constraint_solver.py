@@ -27,7 +27,6 @@ References
 - Ellero, M., Serrano, M. & Espanol, P. (2007), J. Comput. Phys. 226, 1731-1752.
 - Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526.
 """
-import time
 
 import numpy as np
 from numba import njit
@@ -38,6 +37,7 @@ from consph.schemes.constrained.krylov import power_start
 from consph.schemes.constrained.operator import Operator
 from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS
 from consph.sph.particles import MOVING_WALL
+from consph import jitclock
 
 
 @njit(cache=True)
@@ -166,7 +166,7 @@ class ConstraintSolver:
     def record(self, step, t, dt, res0, res, k, its, vel_its, lam, t0):
         """The step's record (``last``) and the run's totals (``stats``)."""
         active = int(np.count_nonzero(lam[:self.nc] > 0.0)) if self.unilateral else 0
-        el = time.perf_counter() - t0
+        el = jitclock.now() - t0      # the JIT left out (consph.jitclock)
         self.last = dict(step=step, t=t, dt=dt, residual_before=res0, residual_after=res,
                          gn_iters=k, cg_iters=its, vel_iters=vel_its, active=active, solve_s=el)
         st = self.stats

@@ -65,7 +65,6 @@ References
 - Chow, P.L. et al. / Muta, A., Ramachandran, P. & Negi, P. (2020), An efficient, open source, iterative ISPH
   scheme, Comput. Phys. Commun. 255, 107283 (SISPH: the trapezoidal position update).
 """
-import time
 
 import numpy as np
 from numba import njit
@@ -78,6 +77,7 @@ from consph.sph.kernels import kernel_id, w_q
 from consph.sph.neighbours import pair_delta
 from consph.sph.rates import ramp_body
 from consph.schemes.base import check_dt
+from consph import jitclock
 
 # the peer's neighbour count below which a row is left out (SPlisHSPlasH 2.19, DFSPH: 7 in 2D, 20 in 3D), for its
 # support of two particle spacings; scaled to this scene's support by the volume ratio (``min_neighbours``)
@@ -269,7 +269,7 @@ class DF(Constrained):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (at r^n)."""
         check_dt(dt)
         s, b, prm, nf, nc = self.scene, self.scene.box, self.params, self.nf, self.nc
-        t0 = time.perf_counter()
+        t0 = jitclock.now()
         sv = self.solver
         # 1. the constraints at r^n: sigma^n (summation density), the operator A = (dt^2/2) J M^-1 J^T and D, with
         #    J v^n from the operator's pass; rows with too few neighbours left out
@@ -435,7 +435,7 @@ class DF(Constrained):
         st["div_max"] = max(st["div_max"], k_v)
         st["dens_max"] = max(st["dens_max"], k_d)
         self.solver.last = dict(step=self.n_steps, t=self.t, dt=dt, div_sweeps=k_v, dens_sweeps=k_d, div_error=e_v,
-                                dens_error=e_d, sigma_mean=smean, compression_max=smax, solve_s=time.perf_counter() - t0)
+                                dens_error=e_d, sigma_mean=smean, compression_max=smax, solve_s=jitclock.now() - t0)
 
     def summary(self):
         """The run's compression (Constrained.compression); sweeps per step of each solve, lambda_max(D^-1 A)."""

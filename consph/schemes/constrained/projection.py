@@ -37,7 +37,6 @@ References
   Optim. 14, 877-898.
 - Lind, S.J., Xu, R., Stansby, P.K. & Rogers, B.D. (2012), J. Comput. Phys. 231, 1499-1523.
 """
-import time
 
 import numpy as np
 from numba import njit
@@ -48,6 +47,7 @@ from consph.schemes.integrate import correct, predict
 from consph.sph.rates import ramp_body
 from consph.sph.shifting import shift
 from consph.schemes.base import check_dt
+from consph import jitclock
 
 
 @njit(cache=True)
@@ -97,7 +97,7 @@ class Projection(Constrained):
         """Stage 4 at the end of step ``step`` (time ``t``, s): project the positions, then the velocities;
         updates rho (summation density of the constraint rows), lam and f (f^n carries lam^{n+1}) in place.
         Returns the step's record."""
-        t0 = time.perf_counter()
+        t0 = jitclock.now()
         sv, nf, nc = self.solver, self.nf, self.nc
         sv.begin(self.x)
         res0, res, k, its = sv.project_positions(dt, self.x, self.rho, self.lam, self.neighbours, step, t)

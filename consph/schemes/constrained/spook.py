@@ -41,7 +41,6 @@ References
 - Lacoursiere, C. (2007), Ghosts and machines: regularized variational methods for interactive
   simulations of multibodies with dry frictional contacts, PhD thesis, Umea University.
 """
-import time
 
 import numpy as np
 
@@ -52,6 +51,7 @@ from consph.sph.boundaries import wall_pressure
 from consph.sph.mls import mls_linear
 from consph.sph.rates import ramp_body
 from consph.schemes.base import check_dt
+from consph import jitclock
 
 
 class Spook(Constrained):
@@ -168,7 +168,7 @@ class Spook(Constrained):
         Unilateral rows: the total lam^{n+1} >= 0 (a bound-constrained QP, MPRGP or OSQP).  Updates v
         (to v^{n+1}), f (to carry lam^{n+1}) and lam in place; returns the step's record.
         """
-        t0 = time.perf_counter()
+        t0 = jitclock.now()
         sv, nf, nc = self.solver, self.nf, self.nc
         v, lam = self.v, self.lam
         sv.begin(self.x)
