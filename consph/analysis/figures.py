@@ -30,6 +30,29 @@ def _by_scheme(rows):
     return out
 
 
+def _log_ticks(ax):
+    """Labelled ticks at 1, 2, 5 x 10^k inside each log axis's view (at most 6, thinned; the minor ticks unlabelled):
+    matplotlib labels a log axis spanning less than a decade at its minor ticks, which overprinted (issue 31,
+    item 8)."""
+    import math
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() != "log":
+            continue
+        lo, hi = sorted(axis.get_view_interval())
+        if not (lo > 0 and math.isfinite(hi)):
+            continue
+        vals = [m * 10.0 ** k for k in range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
+                for m in (1, 2, 5) if lo <= m * 10.0 ** k <= hi]
+        while len(vals) > 6:
+            vals = vals[::2]
+        if len(vals) < 2:
+            vals = [lo, hi]
+        axis.set_major_locator(FixedLocator(vals))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
 def draw_all(out, rows, case):
     """pareto.png, convergence.png, cost.png into ``out``; returns the fitted exponents."""
     import matplotlib
@@ -46,7 +69,7 @@ def draw_all(out, rows, case):
             ax.annotate(f"N={r['resolution']}", (wi, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.set(xlabel="run time (s), numba's compilation and cache loads left out", ylabel=name,
            title=f"{case}: error against run time")
-    ax.legend(), ax.grid(alpha=0.3, which="both")
+    ax.legend(), ax.grid(alpha=0.3, which="both"), _log_ticks(ax)
     fig.tight_layout(), fig.savefig(os.path.join(out, "pareto.png"), dpi=120), plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5, 4))
@@ -56,7 +79,7 @@ def draw_all(out, rows, case):
         fits[f"order_{s}"] = -k
         ax.loglog(n, e, "o-", label=f"{s}: order {-k:.2f}")
     ax.set(xlabel="resolution N", ylabel=name, title=f"{case}: convergence")
-    ax.legend(), ax.grid(alpha=0.3, which="both")
+    ax.legend(), ax.grid(alpha=0.3, which="both"), _log_ticks(ax)
     fig.tight_layout(), fig.savefig(os.path.join(out, "convergence.png"), dpi=120), plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5, 4))
@@ -67,6 +90,6 @@ def draw_all(out, rows, case):
         fits[f"step_time_exponent_{s}"] = k
         ax.loglog(n, t, "o-", label=f"{s}: N^{k:.2f}")
     ax.set(xlabel="fluid particles", ylabel="run time per step (s), JIT left out", title=f"{case}: cost per step")
-    ax.legend(), ax.grid(alpha=0.3, which="both")
+    ax.legend(), ax.grid(alpha=0.3, which="both"), _log_ticks(ax)
     fig.tight_layout(), fig.savefig(os.path.join(out, "cost.png"), dpi=120), plt.close(fig)
     return fits

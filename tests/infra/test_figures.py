@@ -1,0 +1,50 @@
+"""Every picture a run and a sweep draw has its texts inside the figure and no overlapping tick labels (issue 31,
+item 8): savefig is intercepted and each figure checked by consph.analysis.layout.problems before it is saved."""
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+import matplotlib.figure  # noqa: E402
+
+from consph.analysis import layout  # noqa: E402
+from consph.run.simulate import run_case  # noqa: E402
+
+
+@pytest.fixture
+def checked(monkeypatch):
+    found = {}
+    save = matplotlib.figure.Figure.savefig
+
+    def savefig(fig, path, *a, **k):
+        found[str(path).rsplit("/", 1)[-1]] = layout.problems(fig)
+        return save(fig, path, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    return found
+
+
+def test_the_checker_finds_a_cut_label_and_overlapping_ticks():
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.set_xticks([0.0, 0.01])
+    ax.set_xticklabels(["a long tick label", "another long one"])
+    ax.set_ylabel("a label far too long for this small figure to hold it whole at all")
+    found = layout.problems(fig)
+    plt.close(fig)
+    assert any("overlap" in p for p in found) and any("cut" in p for p in found)
+
+
+@pytest.mark.parametrize("case,scheme,N,t_end", [("dam-break", "wcsph", 10, 0.6), ("dam-break", "constrained", 10, 0.6),
+                                                 ("cavity", "constrained", 10, 0.5)])
+def test_case_pictures_are_laid_out(tmp_path, checked, case, scheme, N, t_end):
+    run_case(case, scheme=scheme, resolution=N, t_end=t_end, out=str(tmp_path / "run"))
+    assert checked, "no figure drawn"
+    assert {k: v for k, v in checked.items() if v} == {}
+
+
+def test_sweep_pictures_are_laid_out(tmp_path, checked):
+    from consph.run.sweep import run_sweep
+    run_sweep("poiseuille", ["wcsph", "constrained"], [8, 10, 12], fixed={"vtk_every": 0}, t_end=0.02,
+              out=str(tmp_path / "sw"))
+    assert {"pareto.png", "convergence.png", "cost.png"} <= set(checked)
+    assert {k: v for k, v in checked.items() if v} == {}
