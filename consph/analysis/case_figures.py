@@ -79,28 +79,36 @@ def draw_signals(path, rows, t_exp, exp, names):
 
 def draw_snapshots(path, snaps, label="T", ncols=None):
     """Particles coloured by pressure at the snapshot times (PNG); a snapshot's time is ``s['T']``,
-    titled ``label``; ``ncols`` panels a row (None: all in one row)."""
+    titled ``label``; ``ncols`` panels a row (None: all in one row).  Axes in metres; the dots sized by the
+    particle count; the colour scale from 0 to the 99th percentile of the fluid's pressure over the snapshots
+    (a single spike would otherwise stretch it), said on the colour bar."""
     plt = _plt()
     ncols = ncols or len(snaps)
     nrows = -(-len(snaps) // ncols)
-    if nrows == 1:
-        fig, axes = plt.subplots(1, len(snaps), figsize=(3.6 * len(snaps), 3.0), squeeze=False)
-    else:
-        x = np.concatenate([s["x"] for s in snaps])
-        aspect = float(np.ptp(x[:, 1]) / max(np.ptp(x[:, 0]), 1e-12))
-        fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, (6.0 * aspect + 0.6) * nrows), squeeze=False)
+    x = np.concatenate([s["x"] for s in snaps])
+    aspect = float(np.ptp(x[:, 1]) / max(np.ptp(x[:, 0]), 1e-12))
+    width = 3.6 if nrows == 1 else 6.0
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols + 1.0, (width * aspect + 0.9) * nrows),
+                             squeeze=False, constrained_layout=True)
     pmax = max(float(np.percentile(s["p"][s["kind"] == 0], 99)) for s in snaps) or 1.0   # spikes clipped
     for ax in list(axes.flat)[len(snaps):]:
         ax.set_visible(False)
-    for ax, s in zip(axes.flat, snaps):
+    for i, (ax, s) in enumerate(zip(axes.flat, snaps)):
         f = s["kind"] == 0
-        ax.scatter(s["x"][~f, 0], s["x"][~f, 1], s=1, c="0.6", linewidths=0)
-        sc = ax.scatter(s["x"][f, 0], s["x"][f, 1], s=2, c=s["p"][f], cmap="viridis", vmin=0, vmax=pmax,
+        dot = float(np.clip(4000.0 / max(np.count_nonzero(f), 1), 1.0, 25.0)) * width / 3.6
+        ax.scatter(s["x"][~f, 0], s["x"][~f, 1], s=dot, c="0.6", linewidths=0)
+        sc = ax.scatter(s["x"][f, 0], s["x"][f, 1], s=dot, c=s["p"][f], cmap="viridis", vmin=0, vmax=pmax,
                         linewidths=0)
         ax.set_aspect("equal")
         ax.set_title(f"{label} = {s['T']:.2f}", fontsize=9)
-        ax.set_xticks([]), ax.set_yticks([])
-    fig.colorbar(sc, ax=axes.ravel().tolist(), label="p (Pa)", shrink=0.8)
+        ax.tick_params(labelsize=7)
+        ax.set_xlabel("x (m)", fontsize=8)
+        if i % ncols == 0:
+            ax.set_ylabel("y (m)", fontsize=8)
+        else:
+            ax.tick_params(labelleft=False)
+    fig.colorbar(sc, ax=axes.ravel().tolist(), shrink=0.8).set_label(
+        f"p (Pa); colours stop at the 99th percentile, {pmax:.3g} Pa", fontsize=8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
