@@ -93,3 +93,36 @@ def draw_all(out, rows, case):
     ax.legend(), ax.grid(alpha=0.3, which="both"), _log_ticks(ax)
     fig.tight_layout(), fig.savefig(os.path.join(out, "cost.png"), dpi=120), plt.close(fig)
     return fits
+
+
+def draw_stability(path, res):
+    """stability.png: each search of a stability map (consph.run.stability) as its trials in run order, the
+    parameter on a log axis, stable runs filled and failed ones crossed with their check, and the stable and
+    failing ends of the bracket marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    keys = [k for k in ("cfl", "c0_factor") if k in res]
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.2 * len(keys), 3.6), squeeze=False, constrained_layout=True)
+    for ax, key in zip(axes[0], keys):
+        r = res[key]
+        for i, tr in enumerate(r["trials"]):
+            ok = tr["status"] == "ok"
+            ax.plot(tr["value"], i + 1, "o" if ok else "x", color="C2" if ok else "C3", ms=7,
+                    label=None if i else "stable (o) / failed (x)")
+            if not ok:
+                ax.annotate(tr["check"], (tr["value"], i + 1), fontsize=7, xytext=(4, -3), textcoords="offset points")
+        for v, style, name in ((r["stable"], "C2", "stable end"), (r["failing"], "C3", "failing end")):
+            if v is not None:
+                ax.axvline(v, color=style, ls="--", lw=0.8, label=f"{name} {v:.3g}")
+        ax.set_xscale("log")
+        ax.set_xlim(r["range"][0] / 1.3, r["range"][1] * 1.3)
+        ax.set_ylim(0.3, len(r["trials"]) + 0.7)
+        ax.set_yticks(range(1, len(r["trials"]) + 1))
+        ax.set(xlabel=key, ylabel="trial (run order)",
+               title=f"{res['case']} {res['scheme']} N={res['resolution']}: {key} ({r['direction']})")
+        ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3, which="both")
+        _log_ticks(ax)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

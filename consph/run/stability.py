@@ -146,6 +146,8 @@ def stability(case, scheme=None, resolution=None, t_end=None, overrides=None, ru
         json.dump(res, f, indent=1)
     with open(os.path.join(out, "stability.md"), "w") as f:
         f.write(markdown([res]))
+    from consph.analysis.figures import draw_stability
+    draw_stability(os.path.join(out, "stability.png"), res)
     return res
 
 

@@ -48,3 +48,20 @@ def test_sweep_pictures_are_laid_out(tmp_path, checked):
               out=str(tmp_path / "sw"))
     assert {"pareto.png", "convergence.png", "cost.png"} <= set(checked)
     assert {k: v for k, v in checked.items() if v} == {}
+
+
+def test_stability_map_picture_is_drawn_and_laid_out(tmp_path, checked):
+    from consph.run.stability import stability
+    res = stability("poiseuille", "wcsph", resolution=8, t_end=0.01, runs=3, out=str(tmp_path / "st"))
+    assert (tmp_path / "st" / "stability.png").stat().st_size > 1000 and "cfl" in res
+    assert checked["stability.png"] == []
+
+
+def test_stability_map_with_a_bracket(tmp_path, checked):
+    from consph.analysis.figures import draw_stability
+    trials = [{"value": v, "status": s, "check": c} for v, s, c in
+              ((1.0, "failed", "density"), (0.05, "ok", ""), (0.22, "ok", ""), (0.47, "failed", "nan"))]
+    res = {"case": "dam-break", "scheme": "wcsph", "resolution": 20,
+           "cfl": {"trials": trials, "stable": 0.22, "failing": 0.47, "range": [0.05, 1.0], "direction": "up"}}
+    draw_stability(str(tmp_path / "stability.png"), res)
+    assert checked["stability.png"] == []
