@@ -54,6 +54,35 @@ def next_dt(stable, remaining):
     return stable
 
 
+def advance(sim, t_end: float, frames=None, frame_dt: float | None = None) -> int:
+    """Step a scheme built from a hand-made scene (``sim``, e.g. ``WCSPH.build(scene, params)``) to exactly
+    ``t_end`` (s), as the driver does: stable steps, the last two sharing what is left (:func:`next_dt`), a collapse
+    of the stable dt raised as RunFailed.  ``frames``: a consph.run.io.VtkSeries that gets a frame at the start, every
+    ``frame_dt`` s (landed on exactly) and at t_end.  Returns the steps taken."""
+    check_range("t_end", t_end, sim.t, lo_open=True)
+    if frame_dt is not None:
+        check_range("frame_dt", frame_dt, 0.0, lo_open=True)
+    marks = [t_end] if frame_dt is None else \
+        [t for t in np.arange(sim.t + frame_dt, t_end, frame_dt) if t < t_end - 1e-12 * t_end] + [t_end]
+    n0, dt_ref = sim.n_steps, 0.0
+    if frames is not None:
+        frames.write(sim)
+    for tk in marks:
+        while sim.t < tk - 1e-12 * max(1.0, tk):
+            stable = sim.stable_dt()
+            dt_ref = max(dt_ref, stable)
+            if stable < DT_COLLAPSE * dt_ref:
+                raise RunFailed("dt collapse", sim.n_steps + 1, sim.t, None,
+                                f"stable dt {stable:.3g} s < {DT_COLLAPSE:g} x the largest so far ({dt_ref:.3g} s)",
+                                "a force or velocity spike: reduce cfl, check the forces (dt_limits) and wall layers")
+            dt = next_dt(stable, tk - sim.t)
+            sim.step(dt)
+        sim.t = tk                                      # landed: the rounding of the sum of steps removed
+        if frames is not None:
+            frames.write(sim)
+    return sim.n_steps - n0
+
+
 def _progress(total, initial, quiet):
     if quiet or not sys.stderr.isatty():
         return None

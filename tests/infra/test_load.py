@@ -28,3 +28,22 @@ def test_load_gives_back_what_the_run_wrote(tmp_path):
     assert np.array_equal(last["points"][:, :2], final["x"])         # the last frame is the final state
     with pytest.raises(ParameterError):
         consph.load(str(tmp_path / "nothing"))
+
+
+def test_advance_lands_a_hand_built_scene_on_t_end(tmp_path):
+    """issue 31, item 11: a user's own loop overshot t_end; advance() lands on it and writes the VTU frames."""
+    from consph.run.io import VtkSeries
+    from consph.run.results import read_series
+    from consph.run.simulate import advance
+    from consph.cases import get_case
+    from consph.schemes import get_scheme
+    c = get_case("dam-break")
+    p = c.Params().for_scheme("wcsph")
+    sim = get_scheme("wcsph").from_case(c.scene(p, 8), p)          # any scene: the case's, built by hand
+    frames = VtkSeries(str(tmp_path / "vtk"))
+    n = advance(sim, 0.0333, frames=frames, frame_dt=0.01)
+    assert sim.t == 0.0333 and n == sim.n_steps > 3
+    assert [t for t, _ in read_series(str(tmp_path / "vtk" / "particles.pvd"))] == pytest.approx(
+        [0.0, 0.01, 0.02, 0.03, 0.0333], abs=1e-12)
+    with pytest.raises(ParameterError):
+        advance(sim, 0.02)                                          # behind the scheme's time
