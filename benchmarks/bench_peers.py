@@ -164,9 +164,9 @@ def splash_wall(peers, method, threads, work, tag="r00625", t_end=0.5):
     return res["total_run_s"]
 
 
-def splash_still_tank(peers, threads, work, t_end=4.566):
+def splash_still_tank(peers, threads, work, t_end=15.145):
     """SPlisHSPlasH DFSPH's still tank (StillTank2D_DFSPH_N20.json, splash_scenes.py: consph's ``hydrostatic``
-    tank at N = 20, 2 m x 0.9 m, dx = 0.045 m) to t_end (T = t sqrt(g / H) = 15.1, consph's t_end) by consph's
+    tank at N = 20, 2 m x 0.9 m, dx = 0.045 m) to t_end (s; consph's t_end, T = t sqrt(g / H) = 50) by consph's
     measure (consph.cases.tank.Tank.pressure_errors): over the fluid below y_s - 3h (h = 1.3 dx, consph's, for
     the same band; y_s the mean of each dx-wide column's highest centre + dx/2), the raw per-particle and the
     row-averaged |p - rho0 g (H - y)| / (rho0 g H), H the depth by weight M / (rho0 L).  Its pressure is
@@ -236,7 +236,7 @@ def ratios(a, have_pysph, have_splash):
                   f"{statistics.median(s[0] for s in sw):.2f} / {statistics.median(s[1] for s in sw):.2f}")
         if have_splash:
             st = splash_still_tank(a.peers, a.threads, work)
-            print("  SPlisHSPlasH DFSPH still tank (N = 20, t = 4.566 s), consph's measure: " +
+            print("  SPlisHSPlasH DFSPH still tank (N = 20, t = 15.145 s), consph's measure: " +
                   ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in st.items()))
     finally:
         shutil.rmtree(work, ignore_errors=True)

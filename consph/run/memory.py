@@ -22,10 +22,12 @@ def pairs_per_row(scene, skin):
     return (math.pi * r * r) if scene.dim == 2 else (4.0 / 3.0 * math.pi * r ** 3 if scene.dim == 3 else 2.0 * r)
 
 
-def estimate(scheme_cls, scene, skin):
-    """Estimated peak resident memory (B) of ``scheme_cls`` on ``scene`` with the Verlet ``skin`` (fraction)."""
+def estimate(scheme_cls, scene, skin, n=None):
+    """Estimated peak resident memory (B) of ``scheme_cls`` on ``scene`` with the Verlet ``skin`` (fraction), for
+    ``n`` particles at the scene's spacing (None: the scene's own count)."""
     per_particle, per_pair = scheme_cls.MEMORY
-    return BASE + scene.particles.n * (per_particle + per_pair * pairs_per_row(scene, skin))
+    n = scene.particles.n if n is None else n
+    return BASE + n * (per_particle + per_pair * pairs_per_row(scene, skin))
 
 
 def available():
@@ -58,8 +60,7 @@ def precheck(build, scheme_cls, skin, resolution, probe=16, have=None):
     a = max((n1 - 2 ** (d - 1) * n0) / (2 ** (d - 1) * probe ** d), 0.0)
     b = max((n0 - a * probe ** d) / probe ** (d - 1), 0.0)
     n = a * resolution ** d + b * resolution ** (d - 1)
-    per_particle, per_pair = scheme_cls.MEMORY
-    need = BASE + n * (per_particle + per_pair * pairs_per_row(s0, skin))
+    need = estimate(scheme_cls, s0, skin, n)
     have = available() if have is None else have
     if have is not None and PRECHECK_MARGIN * need > have:
         raise ParameterError("resolution", resolution,

@@ -54,6 +54,18 @@ def next_dt(stable, remaining):
     return stable
 
 
+def stable_step(sim, dt_ref):
+    """(the stable dt of ``sim`` now, the largest so far): RunFailed when it has collapsed below DT_COLLAPSE times
+    the largest so far ``dt_ref`` (s)."""
+    stable = sim.stable_dt()
+    dt_ref = max(dt_ref, stable)
+    if stable < DT_COLLAPSE * dt_ref:
+        raise RunFailed("dt collapse", sim.n_steps + 1, sim.t, None,
+                        f"stable dt {stable:.3g} s < {DT_COLLAPSE:g} x the largest so far ({dt_ref:.3g} s)",
+                        "a force or velocity spike: reduce cfl, check the forces (dt_limits) and wall layers")
+    return stable, dt_ref
+
+
 def advance(sim, t_end: float, frames=None, frame_dt: float | None = None) -> int:
     """Step a scheme built from a hand-made scene (``sim``, e.g. ``WCSPH.build(scene, params)``) to exactly
     ``t_end`` (s), as the driver does: stable steps, the last two sharing what is left (:func:`next_dt`), a collapse
@@ -69,14 +81,8 @@ def advance(sim, t_end: float, frames=None, frame_dt: float | None = None) -> in
         frames.write(sim)
     for tk in marks:
         while sim.t < tk - 1e-12 * max(1.0, tk):
-            stable = sim.stable_dt()
-            dt_ref = max(dt_ref, stable)
-            if stable < DT_COLLAPSE * dt_ref:
-                raise RunFailed("dt collapse", sim.n_steps + 1, sim.t, None,
-                                f"stable dt {stable:.3g} s < {DT_COLLAPSE:g} x the largest so far ({dt_ref:.3g} s)",
-                                "a force or velocity spike: reduce cfl, check the forces (dt_limits) and wall layers")
-            dt = next_dt(stable, tk - sim.t)
-            sim.step(dt)
+            stable, dt_ref = stable_step(sim, dt_ref)
+            sim.step(next_dt(stable, tk - sim.t))
         sim.t = tk                                      # landed: the rounding of the sum of steps removed
         if frames is not None:
             frames.write(sim)
@@ -352,12 +358,7 @@ class _Run:
                 if stop.signal is not None:
                     self.interrupted(stop.signal, t0)
                 tk = times[self.k]
-                stable = sim.stable_dt()
-                self.dt_ref = max(self.dt_ref, stable)
-                if stable < DT_COLLAPSE * self.dt_ref:
-                    raise RunFailed("dt collapse", sim.n_steps + 1, sim.t, None,
-                                    f"stable dt {stable:.3g} s < {DT_COLLAPSE:g} x the largest so far ({self.dt_ref:.3g} s)",
-                                    "a force or velocity spike: reduce cfl, check the forces (dt_limits) and wall layers")
+                stable, self.dt_ref = stable_step(sim, self.dt_ref)
                 dt = next_dt(stable, tk - sim.t)
                 landing = dt >= tk - sim.t - 1e-12 * max(1.0, tk)
                 sim.step(dt)
