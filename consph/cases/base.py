@@ -11,8 +11,8 @@ from consph.schemes.constrained.params import ConstrainedOptions, refuse_retired
 from consph.schemes.params import StepParams
 from consph.sph.kernels import get_kernel
 from consph.sph.surface import FULL_SUPPORT  # noqa: F401  (the one declaration; re-exported)
-from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, ArtificialViscosity, DensityDiffusion, FreeSurface,
-                              Gravity, Shifting, Viscosity, Walls)
+from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, ArtificialStress,
+                              ArtificialViscosity, DensityDiffusion, FreeSurface, Gravity, Shifting, Viscosity, Walls)
 
 
 def nu_from_re(p, U, L, re_max):
@@ -43,6 +43,7 @@ class CaseParams(StepParams, ConstrainedOptions):
     shifting: particle shifting    shifting_density: how a shift moves the density (ale, taylor)
     shifting_A, shifting_scale: the shifting's coefficient A and speed law (consph.sph.terms.Shifting)
     p_background: WCSPH background pressure, in rho0 u_ref^2 (consph.sph.eos)
+    artificial_stress: Monaghan's (2000) artificial stress eps under tension, 0 (off) or (0, 1]
     seed: random seed
     vtk_every: VTU output every K steps (0: only at output times)
     skin: Verlet skin, fraction of the kernel support (None: the scheme's default)
@@ -61,6 +62,7 @@ class CaseParams(StepParams, ConstrainedOptions):
     shifting_A: float = 2.0
     shifting_scale: str = "local"
     p_background: float = 0.0
+    artificial_stress: float = 0.0
     seed: int = 0
     vtk_every: int = 1000
     skin: float | None = None
@@ -75,6 +77,7 @@ class CaseParams(StepParams, ConstrainedOptions):
         VISCOSITY_FORMS.check(self.viscosity)
         check_range("alpha", self.alpha, 0.0, 10.0)
         check_range("delta", self.delta, 0.0, 1.0)
+        check_range("artificial_stress", self.artificial_stress, 0.0, 1.0)
         DIFFUSION_FORMS.check(self.diffusion)
         check_integer("seed", self.seed, 0, None)
         if not isinstance(self.shifting, bool):
@@ -128,8 +131,8 @@ def free_surface_terms(p, g, ramp=0.0, dim=2):
 
 def optional_terms(p, alpha=True, delta=True):
     """The optional terms ``p`` declares, in this order: Monaghan's artificial viscosity (``alpha`` > 0; a case
-    whose ``alpha`` is False ignores it), delta-SPH (``delta`` > 0; likewise) and shifting (limited at a free
-    surface, consph.sph.shifting)."""
+    whose ``alpha`` is False ignores it), delta-SPH (``delta`` > 0; likewise), shifting (limited at a free
+    surface, consph.sph.shifting) and Monaghan's artificial stress (``artificial_stress`` > 0)."""
     terms = []
     if alpha and p.alpha > 0:
         terms.append(ArtificialViscosity(p.alpha))
@@ -137,6 +140,8 @@ def optional_terms(p, alpha=True, delta=True):
         terms.append(DensityDiffusion(p.delta, p.diffusion))
     if p.shifting:
         terms.append(Shifting(p.shifting_A, p.shifting_scale, p.shifting_density))
+    if p.artificial_stress > 0:
+        terms.append(ArtificialStress(p.artificial_stress))
     return terms
 
 

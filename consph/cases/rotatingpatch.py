@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from consph.analysis.case_figures import draw_columns, draw_snapshots
+from consph.schemes.constrained.params import SURFACE_ROWS
 from consph.cases.base import Case, CaseParams, full_support, kinetic_energy, optional_terms, regular_times
 from consph.errors import check_range
 from consph.sph.scene import FreeSurface, SceneBuilder, Viscosity
@@ -91,17 +92,22 @@ def patch_area(x, dx, alpha=ALPHA_EDGE):
 class RotatingPatchParams(CaseParams):
     """omega: the rotation rate (rad/s); output_dt: the rows' spacing (s).  The dam break's artificial
     viscosity (alpha 0.02) and WCSPH's delta-SPH (0.1, Antuono's form); the density check a blow-up
-    detector (rho_err_bound 0.3); nu 1e-6 (water)."""
+    detector (rho_err_bound 0.3); nu 1e-6 (water).  Against the tensile instability, Monaghan's (2000) artificial
+    stress at his eps = 0.2 (0.1 pairs by t = 1 s at N = 50), and the constrained rows by place (surface_rows: the
+    interior holds tension): docs/decisions.md, 'Rows by place and the artificial stress'."""
     omega: float = 1.0
     output_dt: float = 0.05
     alpha: float = 0.02
     delta: float = 0.1
     diffusion: str = "antuono"
     rho_err_bound: float = 0.3
+    surface_rows: str = "place"
+    artificial_stress: float = 0.2
 
     def __post_init__(self):
         super().__post_init__()
         check_range("omega", self.omega, 1e-3, 1e3)
+        SURFACE_ROWS.check(self.surface_rows)
         check_range("output_dt", self.output_dt, 1e-4, 10.0)
 
 

@@ -44,6 +44,15 @@ def pressure_gradient(m_b, pr2_a, pr2_b):
 
 
 @njit(cache=True, inline="always")
+def artificial_stress(m_b, R_a, R_b, f_ab):
+    """-m_b (R_a + R_b) f_ab^4, f_ab = W(r_ab) / W(dx), R = eps |p| / rho^2 where p < 0 (else 0): Monaghan's (2000,
+    Sec. 4) artificial stress against the tensile instability, a repulsion between particles closer than dx under
+    tension (n = 4, as PySPH 1.0b2's MomentumEquation with its tensile correction)."""
+    f2 = f_ab * f_ab
+    return -m_b * (R_a + R_b) * f2 * f2
+
+
+@njit(cache=True, inline="always")
 def boundary_force(r_ab, inv_r, D, r0):
     """D ((r0 / r)^12 - (r0 / r)^4) / r^2 for 0 < r < r0, else 0: times r_ab, the Lennard-Jones repulsion of a
     wall particle b on a fluid particle a (Monaghan 1994, Sec. 4, p1 = 12, p2 = 4), an acceleration (m/s^2);

@@ -28,10 +28,10 @@ References
 import numpy as np
 from numba import njit
 
-from consph.sph.kernels import gradient_factor, kernel_id, norm
+from consph.sph.kernels import gradient_factor, kernel_id, norm, w_q
 from consph.sph.loops import PAIR_LOOP, over_rows, particle_factors
 from consph.sph.neighbours import pair_delta
-from consph.sph.pairs import (ETA2, antuono_diffusion, artificial_viscosity, boundary_force, constraint_force,
+from consph.sph.pairs import (ETA2, antuono_diffusion, artificial_stress, artificial_viscosity, boundary_force, constraint_force,
                               continuity, density_diffusion, laminar_viscosity, morris_viscosity, pressure_gradient)
 
 
@@ -53,14 +53,18 @@ def fluid_rates(nf, space, nl, x, v, vg, rho, p, m, terms, acc, drho):
     irho, vol = np.empty(n), np.empty(n)
     pr2 = np.empty(n if terms.pressure is not None else 0)
     particle_factors(n, rho, m, p if terms.pressure is not None else None, irho, vol, pr2)
+    # Monaghan's (2000) R = eps |p| / rho^2 where p < 0, per particle (the artificial stress, if declared)
+    rst = None if terms.stress is None else terms.stress[0] * np.maximum(-p, 0.0) * irho * irho
     over_rows(_rates, 0, nf, nf, space.tag, space.h, nl.offsets, nl.split, nl.indices, x, space.images, v, vg, rho,
               irho, vol, pr2, m, terms.pressure, terms.viscosity, terms.morris, terms.artvisc, terms.body,
-              terms.diffusion, terms.constraint, terms.rho0, acc, drho, terms.grad_rho, terms.repulsion)
+              terms.diffusion, terms.constraint, terms.rho0, acc, drho, terms.grad_rho, terms.repulsion,
+              terms.stress, rst)
 
 
 @njit(**PAIR_LOOP)
 def _rates(lo, hi, nf, tag, h, offsets, split, indices, x, images, v, vg, rho, irho, vol, pr2, m,
-           pressure, viscosity, morris, artvisc, body, diffusion, constraint, rho0, acc, drho, grad_rho, repulsion):
+           pressure, viscosity, morris, artvisc, body, diffusion, constraint, rho0, acc, drho, grad_rho, repulsion,
+           stress, rst):
     """The lifting loop of :func:`fluid_rates`: every optional term as its own argument (None: pruned), the kernel
     (``tag``) and the box (``images``) compiled in.  Row a sums its fluid neighbours, then its wall neighbours
     (two straight loops, no index test); each pair costs one division, shared by 1/r, 1/(r^2 + 0.01 h^2) and
@@ -109,6 +113,8 @@ def _rates(lo, hi, nf, tag, h, offsets, split, indices, x, images, v, vg, rho, i
                 s += laminar_viscosity(m[b], irho_a, irho[b], viscosity[0], vdotr, inv_r2e, dim)
             if artvisc is not None:
                 s += artificial_viscosity(m[b], vdotr, inv_r2e, 2.0 * inv * r * re, h, artvisc[0], artvisc[1])
+            if stress is not None:
+                s += artificial_stress(m[b], rst[a], rst[b], w_q(kid, r * inv_h, dim) * stress[1])
             s *= F
             if morris is not None:
                 sm = morris_viscosity(m[b], irho_a, irho[b], morris[0], F, rsq, inv_r2e)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from consph.errors import ParameterError, check_integer, check_range
-from consph.sph.kernels import Kernel, get_kernel
+from consph.sph.kernels import Kernel, get_kernel, w_q
 from consph.sph.motion import Body, check_motion
 from consph.sph.neighbours import Box, build, images
 from consph.sph.particles import FLUID, MOVING_WALL, WALL, Particles, lattice, polyline_layers
@@ -118,6 +118,10 @@ class Scene:
     def support(self):
         """Kernel support radius in metres."""
         return self.kernel.support * self.h
+
+    def kernel_shape(self, r):
+        """The kernel's dimensionless shape f(r / h) at the distance ``r`` (m) (W = sigma_d h^-d f)."""
+        return float(w_q(self.kernel.kid, r / self.h, self.dim))
 
     def body_acceleration(self, time=None):
         """Sum of the declared body force and gravity, (dim,) array, or None; at ``time`` (s)

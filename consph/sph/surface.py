@@ -29,6 +29,14 @@ from consph.sph.rates import det3
 SURFACE_LAMBDA = 0.2       # lambda at or below: free surface without the scan (Marrone et al. 2010, Sec. 2.1)
 INTERIOR_LAMBDA = 0.75     # lambda above: interior without the scan (ibid.)
 FULL_SUPPORT = 0.05        # the neighbours' mean offset, in supports, below which a support counts as full
+# a fluid particle's place (``place``): at the free surface, inside near it (a support not full), inside (full)
+SURFACE, NEAR, FULL = 0, 1, 2
+
+
+def place(surface, offset):
+    """(n,) int8 of SURFACE (``surface`` set), NEAR (not at the surface, ``offset`` >= FULL_SUPPORT: the kernel tail
+    reaches past the surface) or FULL (the rest), from :func:`detect`'s outputs."""
+    return np.where(surface, SURFACE, np.where(offset < FULL_SUPPORT, FULL, NEAR)).astype(np.int8)
 
 
 def detect(n, kernel, h, dim, nl, vol, surface, normal, lam, x=None, offset=None):

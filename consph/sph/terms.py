@@ -12,6 +12,7 @@ Adding a pair term: its pair function (:mod:`consph.sph.pairs`), its declaration
 dataclass with ``rates_fields`` and a field of :class:`RatesTerms`), and one call in the
 loop of :mod:`consph.sph.rates` (README, "Adding a pair term").
 """
+import dataclasses
 import math
 from collections import namedtuple
 from dataclasses import dataclass
@@ -32,6 +33,7 @@ RatesTerms = namedtuple("RatesTerms", (
     "constraint",   # (N,) or None     multipliers lam (J per m^(3-dim)) of the constraint force
     "repulsion",    # (2,) or None     (D (m^2/s^2), r0 (m)) of the walls' Lennard-Jones boundary force
     "rho0",         # float            the constraint's rest density (kg/m^3), read only with ``constraint``
+    "stress",       # (2,) or None     (eps, 1 / f(dx / h)) Monaghan's (2000) artificial stress under tension
 ))
 
 
@@ -45,6 +47,7 @@ class RatesContext:
     nf: int
     dim: int
     applies_diffusion: bool = True
+    w_dx: float = 1.0          # the kernel's shape f(dx / h) at one particle spacing (pack_rates sets it)
 
 
 VISCOSITY_FORMS = Registry("viscosity", {"monaghan": "viscosity", "morris": "morris"})   # form -> RatesTerms field
@@ -177,6 +180,21 @@ class WallRepulsion:
 
 
 @dataclass(frozen=True)
+class ArtificialStress:
+    """Monaghan's (2000) artificial stress against the tensile instability, eps in (0, 1]: fluid pairs under
+    negative pressure repel by (R_a + R_b) (W(r) / W(dx))^4 in the momentum equation, R = eps |p| / rho^2 where p < 0
+    (consph.sph.pairs.artificial_stress); eps = 0.2 is his value for negative pressure.  The constrained scheme takes
+    p of its multipliers at the step's start."""
+    eps: float = 0.2
+
+    def __post_init__(self):
+        check_range("artificial_stress", self.eps, 0.0, 1.0, lo_open=True)
+
+    def rates_fields(self, ctx):
+        return {"stress": np.array([self.eps, 1.0 / ctx.w_dx])}
+
+
+@dataclass(frozen=True)
 class FreeSurface:
     """The fluid has a free surface: particles may separate (unilateral constraints)."""
 
@@ -207,7 +225,7 @@ class Shifting:
 
 
 TERMS = (Viscosity, ArtificialViscosity, BodyForce, Gravity, DensityDiffusion, Walls, WallRepulsion, FreeSurface,
-         Shifting)
+         Shifting, ArtificialStress)
 
 
 def pack_rates(scene, ctx, **scheme_fields):
@@ -215,6 +233,7 @@ def pack_rates(scene, ctx, **scheme_fields):
     ``scheme_fields`` adds the scheme's own (``pressure``, ``constraint``)."""
     fields = dict.fromkeys(RatesTerms._fields)
     fields["rho0"] = float(ctx.rho0)
+    ctx = dataclasses.replace(ctx, w_dx=scene.kernel_shape(scene.dx))
     for t in scene.terms:
         if hasattr(t, "rates_fields"):
             fields.update(t.rates_fields(ctx))
@@ -236,6 +255,8 @@ def viscous_only(terms, artificial):
         arr = getattr(terms, name)
         if arr is not None:
             zero[name] = np.zeros_like(arr)
+    if terms.stress is not None:
+        zero["stress"] = np.array([0.0, terms.stress[1]])
     if terms.artvisc is not None and not artificial:
         zero["artvisc"] = np.array([0.0, terms.artvisc[1]])
     if terms.repulsion is not None:

@@ -52,16 +52,16 @@ def test_the_scene_starts_in_rigid_rotation_with_the_series_pressure():
 
 
 def test_free_flight_covers_one_plus_omega_t_squared_then_the_density_check_stops_it(tmp_path):
-    """The constrained scheme with every free-surface row unilateral clips the tension (issue 32): the particles
-    fly straight, so the lattice's area grows as 1 + (omega t)^2 (a check of the measure, and of the state the
-    issue reports; it changes once interior rows are equalities).  The density check sees the interior expand
+    """The constrained scheme with every free-surface row unilateral (surface_rows = all) clips the tension (issue
+    32): the particles fly straight, so the lattice's area grows as 1 + (omega t)^2 (a check of the measure, and of
+    the state the issue reports).  The density check sees the interior expand
     (issue 32, item 5): rho / rho0 = 1 / (1 + (omega t)^2) passes 0.7 (the bound 0.3) at t = 0.65 s."""
     import consph
     from consph.errors import RunFailed
     out = str(tmp_path / "c")
     with pytest.raises(RunFailed) as exc:
         run_case("rotating-patch", scheme="constrained", resolution=12, t_end=1.0, out=out,
-                 overrides={"alpha": 0.0, "nu": 0.0})
+                 overrides={"alpha": 0.0, "nu": 0.0, "surface_rows": "all", "artificial_stress": 0.0})
     d = exc.value.diagnostic
     assert d["check"] == "density" and "interior" in d["detail"] and 0.6 < d["t"] < 0.8
     ts = consph.load(out).timeseries
@@ -71,9 +71,35 @@ def test_free_flight_covers_one_plus_omega_t_squared_then_the_density_check_stop
 
 
 def test_wcsph_holds_the_patch_at_first(tmp_path):
-    """WCSPH holds the tension at first (issue 32: to 10 % until t = 0.4 s): at t = 0.3 s the area within 1 %,
-    no pairing, the centre pressure at 0.05 s within 5 % of the series, angular momentum kept."""
-    m = run_case("rotating-patch", scheme="wcsph", resolution=20, t_end=0.3, out=str(tmp_path / "w"))
+    """WCSPH without the artificial stress holds the tension at first (issue 32: to 10 % until t = 0.4 s): at
+    t = 0.3 s the area within 1 %, no pairing, the centre pressure at 0.05 s within 5 % of the series, angular
+    momentum kept."""
+    m = run_case("rotating-patch", scheme="wcsph", resolution=20, t_end=0.3, out=str(tmp_path / "w"),
+                 overrides={"artificial_stress": 0.0})
     e = m["errors"]
     assert e["area_err_max"] < 0.01 and e["nn_p1_min"] > 0.7 and e["p_centre_err_t0.05"] < 0.05
     assert e["L_z_err_max"] < 1e-4
+
+
+def test_rows_by_place_hold_the_tension_that_every_row_unilateral_clips(tmp_path):
+    """surface_rows = place (the case's default): the interior rows are equalities, so their multipliers go negative
+    (tension) while every surface row's stays >= 0; at t = 0.3 s the area is held to 1 %, and the centre pressure at
+    0.05 s is the series' to 50 % at this coarse N = 16 (measured 34 %; 0.9 % at N = 50), where every row unilateral
+    clips it to 0 and flies apart (the test above)."""
+    from consph.schemes import get_scheme
+    from consph.sph.surface import SURFACE
+    c = get_case("rotating-patch")
+    p = c.Params(artificial_stress=0.0)
+    sim = get_scheme("constrained").from_case(c.scene(p, 16), p)
+    assert sim.by_place and np.count_nonzero(sim.place == SURFACE) > 0
+    sim.step(sim.stable_dt())
+    nf = sim.nf
+    lo = sim.solver.lo[:nf]
+    surf = lo == 0.0
+    assert surf.any() and (~surf).any()
+    inside = sim.lam[:nf][~surf]
+    assert np.all(sim.lam[:nf][surf] >= 0.0) and np.count_nonzero(inside < 0.0) > 0.5 * inside.size
+    m = run_case("rotating-patch", scheme="constrained", resolution=16, t_end=0.3, out=str(tmp_path / "c"),
+                 overrides={"artificial_stress": 0.0})
+    e = m["errors"]
+    assert e["area_err_max"] < 0.01 and e["p_centre_err_t0.05"] < 0.5 and m["params"]["surface_rows"] == "place"

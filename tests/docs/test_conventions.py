@@ -33,8 +33,8 @@ from consph.run import cli
 from consph.schemes import SCHEMES
 from consph.schemes.base import ORDERINGS
 from consph.schemes.constrained import FORMULATIONS
-from consph.schemes.constrained.params import (PRECONDITIONERS, QP_SOLVERS, RETIRED, SPOOK_WALLS, VELOCITY_MODES,
-                                              ConstrainedOptions)
+from consph.schemes.constrained.params import (PRECONDITIONERS, QP_SOLVERS, RETIRED, SPOOK_WALLS, SURFACE_ROWS,
+                                              VELOCITY_MODES, ConstrainedOptions)
 from consph.sph.kernels import KERNELS
 from consph.sph.terms import (DIFFUSION_FORMS, SHIFTING_DENSITIES, SHIFTING_SCALES, VISCOSITY_FORMS, RatesContext,
                               pack_rates)
@@ -46,7 +46,7 @@ REGISTRIES = {"kernel": KERNELS, "viscosity": VISCOSITY_FORMS, "diffusion": DIFF
               "velocity": VELOCITY_MODES, "qp_solver": QP_SOLVERS, "precond": PRECONDITIONERS,
               "shifting_scale": SHIFTING_SCALES, "shifting_density": SHIFTING_DENSITIES, "CASE": CASES,
               "--scheme": SCHEMES, "formulation": FORMULATIONS,
-              "order": ORDERINGS, "spook_walls": SPOOK_WALLS}
+              "order": ORDERINGS, "spook_walls": SPOOK_WALLS, "surface_rows": SURFACE_ROWS}
 # a parameter whose range its class does not check itself says so in its meaning
 DEFERRED_SCHEME = "checked when the constrained scheme is built"
 DEFERRED_SCENE = "checked when the scene is built"

@@ -50,7 +50,7 @@ from consph.sph.boundaries import extrapolate_walls, wall_pressure
 from consph.sph.neighbours import VerletList
 from consph.sph.rates import fluid_rates, viscous_eigenvalue
 from consph.sph.shifting import shift
-from consph.sph.surface import FULL_SUPPORT
+from consph.sph.surface import FULL, FULL_SUPPORT, place
 from consph.sph.terms import DensityDiffusion, FreeSurface, RatesContext, Shifting, Walls, pack_rates
 
 
@@ -66,8 +66,9 @@ class Constrained(Scheme):
     name = "constrained"
     STATE = (("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind", "ids", "t", "n_steps", "compression_run")
              + tuple("solver." + n for n in ConstraintSolver.STATE))
-    SCRATCH = ("_f_new", "_drho", "_tmp", "wall_acc")
-    ROWS = ("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind") + tuple("solver." + n for n in ConstraintSolver.ROWS)
+    SCRATCH = ("_f_new", "_drho", "_tmp", "wall_acc", "place")     # place: detected again at a restore
+    ROWS = (("x", "v", "rho", "p", "f", "lam", "vg", "m", "kind", "place")
+            + tuple("solver." + n for n in ConstraintSolver.ROWS))
     # int32 lists and pair gradients (pair vectors from positions; 48 with rij, dist), plus the Verlet rebuild's
     # capacities (1.25 list entries per entry and 8 per row, consph.sph.neighbours.build: added, not measured)
     MEMORY = (482.0, 25.0)
@@ -96,6 +97,8 @@ class Constrained(Scheme):
         kw = dict(by_name(p, StepParams, ConstrainedOptions), av_speed=p.c0_factor * u_ref)
         if p.skin is not None:
             kw["skin"] = p.skin
+        if hasattr(p, "surface_rows"):
+            kw["surface_rows"] = p.surface_rows         # a case's own (the rotating patch's)
         return ConstrainedParams(**kw)
 
     def __init__(self, scene, params):
@@ -144,6 +147,10 @@ class Constrained(Scheme):
         self._drho = np.zeros(nf)
         self._tmp = np.zeros((nf, scene.dim))
         self.solver = ConstraintSolver(scene, nf, nc, self.m, self.rho0, self.unilateral, self.project, params)
+        # each fluid row's place (consph.sph.surface.place), updated by every step's check: the rows by place
+        self.place = np.full(nf, FULL, dtype=np.int8)
+        self.by_place = self.unilateral and params.surface_rows == "place"
+        self._update_place(nl)
         self.rates(self.f)
         self.visc_eig = viscous_eigenvalue(scene, self.neighbours, self.x, self.rho, self.m, nf, self.terms,
                                            artificial=True)
@@ -183,6 +190,9 @@ class Constrained(Scheme):
     def rates(self, f):
         """RATES at the current state with the constraint force of the current lam, into f."""
         nl = self.neighbour_lists()
+        if self.terms.stress is not None and self.CARRIES_LAM:
+            # the artificial stress's pressure: that of the multipliers f carries
+            self.p[:self.nc] = self.p_of_lam(self.lam[:self.nc], slice(0, self.nc))
         if self.walls:
             extrapolate_walls(self.nf, self.space, nl, self.x, self.v, self.rho, self.p, None, None,
                               self.vg, pressure=False)
@@ -214,13 +224,31 @@ class Constrained(Scheme):
     def step(self, dt):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid (the formulation's)."""
 
+    def _update_place(self, nl):
+        """With a free surface (unilateral rows): ``place`` by consph.sph.surface at the lists ``nl``; returns the
+        full-support mask (nf,) bool, else None."""
+        if not (self.unilateral and self.scene.has(FreeSurface)):
+            return None
+        flag, _, _, off = self._detect_surface(nl)
+        self.place[:] = place(flag, off)
+        return off < FULL_SUPPORT
+
+    def rows_by_place(self, sigma):
+        """With ``surface_rows = "place"`` and a free surface, the solver's rows by place from the step's starting
+        ``sigma`` (nc,) (module docstring, 'Rows by place'): the bounds and targets of this step's solves."""
+        if self.by_place:
+            self.solver.place_rows(self.place, sigma)
+
+    def restore(self, state):
+        """Scheme.restore, and ``place`` detected again at the restored state (what the last step's check found)."""
+        super().restore(state)
+        self._update_place(self.neighbours.nl)
+
     def check(self):
         """The step's state checks (consph.schemes.diagnostics.check_state): max |rho/rho0 - 1| over fluid; the
-        step's compression is added to the run's (:meth:`compression`)."""
-        inside = None
-        if self.unilateral and self.scene.has(FreeSurface):
-            # full support by geometry (consph.sph.surface's offset, the measure of rho_err_max): expansion counts
-            inside = self.surface_state(self.neighbours.nl)[2] < FULL_SUPPORT
+        step's compression is added to the run's (:meth:`compression`); the rows' ``place`` for the next step."""
+        # full support by geometry (consph.sph.surface's offset, the measure of rho_err_max): expansion counts
+        inside = self._update_place(self.neighbours.nl)
         err = check_state(self.x, self.v, self.rho, self.nf, self.scene.box, self.rho0,
                           self.params.rho_err_bound, self.n_steps, self.t, one_sided=self.unilateral, inside=inside)
         sigma = self.rho[:self.nf] / self.rho0 - 1.0

@@ -37,6 +37,7 @@ from consph.schemes.constrained.krylov import power_start
 from consph.schemes.constrained.operator import Operator
 from consph.schemes.constrained.params import PRECONDITIONERS, QP_SOLVERS
 from consph.sph.particles import MOVING_WALL
+from consph.sph.surface import NEAR, SURFACE
 from consph import jitclock
 
 
@@ -68,9 +69,10 @@ class ConstraintSolver:
     """
 
     STATE = ("dlam_prev", "mprgp_cache", "power", "lo", "stats", "last")
-    ROWS = ("dlam_prev", "power", "lo")          # per constraint row: move with a re-sort of the rows
-    SCRATCH = ("dr", "dlam", "tmp", "m", "x", "_counts")   # m, x: the integrator's masses and positions
-    # (references); _counts: a cache of the summation density's pair counts, unset after a restart (counted again)
+    ROWS = ("dlam_prev", "power", "lo", "target")   # per constraint row: move with a re-sort of the rows
+    SCRATCH = ("dr", "dlam", "tmp", "m", "x", "_counts", "target")   # m, x: the integrator's masses and positions
+    # (references); _counts: a cache of the summation density's pair counts, unset after a restart (counted again);
+    # target: set at every step's start (place_rows)
 
     # fixed values of retired settings (docs/decisions.md, 'Constrained settings: kept and retired')
     active_rel = 1e-8               # a unilateral multiplier counts as active above active_rel x the largest
@@ -97,6 +99,7 @@ class ConstraintSolver:
         self.mprgp_cache = {}                   # MPRGP's norm estimate and guard count
         self.power = power_start(nc)            # MPRGP's power-iteration vector, continued across solves
         self.lo = np.zeros(nc)                  # lower bounds of the multipliers (unilateral: 0 or -inf)
+        self.target = np.zeros(nc)              # the rows' target sigma (rows by place: a kept kernel-tail deficit)
         self.sw = None                          # the step's Schwarz preconditioner, when built
         self.x = None                           # the positions being projected
         self.last = {}
@@ -110,6 +113,16 @@ class ConstraintSolver:
         self.at = (step, t)
 
     # ------------------------------------------------------------------ pieces
+    def place_rows(self, place, sigma):
+        """Rows by place (base module docstring, 'Rows by place') from the fluid rows' ``place`` (nf,) and the step's
+        starting ``sigma`` (nc,): lo = 0 on SURFACE rows and walls, -inf on the others; target = min(sigma, 0) on
+        NEAR rows (their kernel-tail deficit, kept), 0 elsewhere.  The solves then take sigma - target."""
+        nf = self.nf
+        self.lo[:nf] = np.where(place == SURFACE, 0.0, -np.inf)
+        self.lo[nf:] = 0.0
+        self.target[:nf] = np.where(place == NEAR, np.minimum(sigma[:nf], 0.0), 0.0)
+        self.target[nf:] = 0.0
+
     def residual(self, sigma, total=None):
         """Constraint violation: max |sigma| on equality rows (mean removed in fully periodic
         scenes); on unilateral rows max sigma^+ and, where the position multiplier ``total``
@@ -192,7 +205,7 @@ class ConstraintSolver:
         """Gauss-Newton: A dlam = sigma(r), r += sum_j Omega_ij dlam_j until max |sigma| <= tol
         (default: params.tol).
 
-        A = (dt^2/2) J M^-1 J^T with J at the current iterate.  Unilateral: the total
+        A = (dt^2/2) J M^-1 J^T with J at the current iterate, sigma less the rows' ``target``.  Unilateral: the total
         lam^n + dlam >= 0 with sigma(r') <= 0.  Returns (residual before, residual after,
         iterations, inner iterations).
         """
@@ -208,11 +221,7 @@ class ConstraintSolver:
         while True:
             nl = neighbours.update(x)
             self.summation_density(nl, rho)
-            sigma = rho[:nc] / self.rho0 - 1.0
-            if k == 0 and self.unilateral and prm.surface_deficit is not None:
-                # surface rows (kernel deficit) and walls: unilateral; the fluid inside: equality
-                self.lo[:nf] = np.where(sigma[:nf] < -prm.surface_deficit, 0.0, -np.inf)
-                self.lo[nf:] = 0.0
+            sigma = rho[:nc] / self.rho0 - 1.0 - self.target
             res = self.residual(sigma, None if k == 0 else lam + self.dlam)
             res0 = res if res0 is None else res0
             if res <= tol:

@@ -193,14 +193,14 @@ def _sweep(x, r, inv_d, lo, omega):
 
 
 @njit(cache=True)
-def _mean_error(r, q, inv_d, one_sided):
-    """The mean over the rows solved (inv_d > 0) of (q r)^+ (``one_sided``) or |q r|."""
+def _mean_error(r, q, inv_d, lo):
+    """The mean over the rows solved (inv_d > 0) of (q r)^+ (unilateral rows, lo = 0) or |q r| (lo = -inf)."""
     s = 0.0
     n = 0
     for j in range(r.size):
         if inv_d[j] > 0.0:
             e = q * r[j]
-            s += max(e, 0.0) if one_sided else abs(e)
+            s += max(e, 0.0) if lo[j] == 0.0 else abs(e)
             n += 1
     return s / max(n, 1)
 
@@ -277,6 +277,9 @@ class DF(Constrained):
         nl = self.neighbour_lists()
         sv.summation_density(nl, self.rho)
         sigma = self.rho[:nc] / self.rho0 - 1.0
+        # the rows by place (free surface, surface_rows = "place": Constrained.rows_by_place); sigma less their target
+        self.rows_by_place(sigma)
+        sigma -= sv.target
         sv.begin(self.x, self.n_steps + 1, self.t + dt)
         if sv.residual(sigma) > self.guard:
             # guard (spook's): a step starting beyond it first projects the positions to guard / 2, Gauss-Newton on the
@@ -284,7 +287,7 @@ class DF(Constrained):
             sv.project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1, self.t,
                                  tol=0.5 * self.guard)
             nl = self.neighbours.nl
-            sigma = self.rho[:nc] / self.rho0 - 1.0
+            sigma = self.rho[:nc] / self.rho0 - 1.0 - sv.target
             self.df_stats["guards"] += 1
             sv.begin(self.x, self.n_steps + 1, self.t + dt)
         op = sv.operator(nl, 0.5 * dt * dt, 0.0, eps=0.0, ju=(self.v, self._jv))
@@ -292,7 +295,9 @@ class DF(Constrained):
         self._rows_solved(op, sv._counts)
         if self.n_steps % self.power_every == 0:
             self.df_stats["lambda_max"] = self.lambda_max(op)
-        one_sided = self.unilateral
+        if self.terms.stress is not None:
+            # the artificial stress's pressure in RATES: that of the last step's whole multiplier
+            self.p[:nc] = self.p_of_lam(self.lam[:nc], slice(0, nc))
         # the warm starts: half of each solve's last multipliers (lam holds lam_v + lam_d of the last step)
         lam_d = self.lam[:nc]
         lam_d -= self.lam_div
@@ -300,7 +305,7 @@ class DF(Constrained):
         self.lam_div *= self.warm
         # 2. DIVERGENCE: A lam_v = (dt/2) J v^n; v' = v^n - dt M^-1 J^T lam_v, J v' = (2/dt) (its last residual)
         self._b[:] = 0.5 * dt * self._jv
-        k_v, e_v = self.jacobi(op, self.lam_div, 2.0, self.div_tol_factor * prm.df_tol, self.min_div_sweeps, one_sided)
+        k_v, e_v = self.jacobi(op, self.lam_div, 2.0, self.div_tol_factor * prm.df_tol, self.min_div_sweeps)
         self.kick(dt, op, self.lam_div)
         np.copyto(self._v0, self.v)
         np.copyto(self._rv, self._r)
@@ -319,7 +324,7 @@ class DF(Constrained):
         else:
             self._b[:] = 0.5 * (sigma + dt * self._jv)
             q = 2.0
-        k_d, e_d = self.jacobi(op, lam_d, q, prm.df_tol, self.min_dens_sweeps, one_sided)
+        k_d, e_d = self.jacobi(op, lam_d, q, prm.df_tol, self.min_dens_sweeps)
         self.kick(dt, op, lam_d)
         lam_d += self.lam_div                       # lam = lam_v + lam_d: the step's whole constraint impulse / dt
         # 6. positions: symplectic r^{n+1} = r^n + dt v^{n+1}; trapezoidal r^n + (dt/2) (v' + v^{n+1})
@@ -337,7 +342,7 @@ class DF(Constrained):
     # ------------------------------------------------------------------ pieces
     def _rows_solved(self, op, counts):
         """1/D on the rows the solves take (0 on the rows left out: fewer pairs than min_neighbours, or D = 0), the
-        multipliers' lower bounds (0 with a free surface, else -inf)."""
+        multipliers' lower bounds (the solver's with a free surface: 0, or -inf on rows by place inside; else -inf)."""
         d = op.diag
         keep = d > 0.0
         keep[:self.nf] &= counts[:self.nf] >= self.min_neighbours     # the rule is the fluid's
@@ -347,11 +352,11 @@ class DF(Constrained):
             keep[self.nf:] &= d[self.nf:] >= self.wall_d_min * float(np.median(d[:self.nf]))
         self._inv_d[:] = 0.0
         np.divide(1.0, d, out=self._inv_d, where=keep)
-        self._lo[:] = 0.0 if self.unilateral else -np.inf
+        self._lo[:] = self.solver.lo if self.unilateral else -np.inf
         self.df_stats["left_out"] = max(self.df_stats["left_out"], int(self.nc - np.count_nonzero(keep)))
 
-    def jacobi(self, op, x, q, tol, k_min, one_sided):
-        """Relaxed Jacobi sweeps on A x = self._b in place from x (``omega``; x >= 0 with a free surface) until the
+    def jacobi(self, op, x, q, tol, k_min):
+        """Relaxed Jacobi sweeps on A x = self._b in place from x (``omega``; x >= the bounds ``_lo``) until the
         mean error of the predicted constraint q (b - A x) is <= tol after at least ``k_min`` sweeps, or
         ``max_sweeps``; returns (sweeps, final mean error)."""
         a = (op.n_rows, op.n_moving, op.gptr, op.gidx, op.gvec, self.m, op.coef, op.project)
@@ -362,12 +367,12 @@ class DF(Constrained):
         _residual(*a, self._b, x, self._tmp, self._ax, self._r)
         self._residual_lps(x)
         k = 0
-        err = _mean_error(self._r, q, self._inv_d, one_sided)
+        err = _mean_error(self._r, q, self._inv_d, self._lo)
         while (k < k_min or err > tol) and k < self.max_sweeps:
             _sweep(x, self._r, self._inv_d, self._lo, self.relaxation())
             _residual(*a, self._b, x, self._tmp, self._ax, self._r)
             self._residual_lps(x)
-            err = _mean_error(self._r, q, self._inv_d, one_sided)
+            err = _mean_error(self._r, q, self._inv_d, self._lo)
             k += 1
         if err > tol:
             self.df_stats["unconverged"] += 1

@@ -35,6 +35,13 @@ SPOOK_WALLS = Registry("spook_walls", {
     "extrapolated": "the wall multipliers from the fluid's pressure (Adami et al. 2012, Eq. 27), the fluid rows alone solved",
 })
 
+# the fluid's constraint rows in a scene with a free surface (consph.schemes.constrained.base, 'Rows by place')
+SURFACE_ROWS = Registry("surface_rows", {
+    "all": "every fluid row unilateral (default; it clips tension everywhere)",
+    "place": "rows by place: surface rows (consph.sph.surface's flag) unilateral, the others equalities, their "
+             "kernel-tail deficit kept as the target (the rotating patch's default)",
+})
+
 # retired settings and option values: name -> (what it is fixed at, the record in docs/decisions.md)
 RETIRED = {
     "stab_eps": ("removed with formulation=stabilised", "Stabilised velocity solve"),
@@ -54,6 +61,8 @@ RETIRED = {
     "schwarz_grids": ("fixed at 2", "Schwarz block size and grids"),
     "spook_sigma": ("fixed at mls", "One compliant, relaxed velocity-level solve per step (`--set formulation=spook`)"),
     "spook_p_tol": ("fixed at 1e-3", "One compliant, relaxed velocity-level solve per step (`--set formulation=spook`)"),
+    "surface_deficit": ("removed: surface_rows = place sets the rows by the detected surface",
+                        "Rows by place and the artificial stress"),
     "spook_guard": ("fixed at 0.08", "One compliant, relaxed velocity-level solve per step (`--set formulation=spook`)"),
 }
 
@@ -151,8 +160,10 @@ class ConstrainedParams(StepParams, ConstrainedOptions):
     warm_start : warm-start the first position solve of a step from the previous step's increment
     unilateral : None (auto: True iff the scene has FreeSurface), True (only with FreeSurface) or
         False (only without)
-    surface_deficit : None (default: with a free surface every row is unilateral) or (0, 1]: a fluid
-        row is unilateral only where sigma < -surface_deficit, an equality inside the fluid
+    surface_rows : a name of SURFACE_ROWS, the fluid's rows with a free surface, in every formulation: "all" (default)
+        unilateral everywhere; "place" unilateral at the detected surface (Marrone et al. 2010), equalities inside,
+        where the liquid may hold tension (as the default it fails the still columns' tests: docs/decisions.md, 'Rows
+        by place and the artificial stress'); API-only, and the rotating patch's own parameter
     av_speed : the speed c (m/s) of Monaghan's artificial viscosity where the scene declares
         ArtificialViscosity(alpha); None: 10 u_ref.  With c = c0_factor u_ref (from_case) it
         carries the numerical viscosity nu = alpha c h / (2 (d + 2)) of WCSPH (Monaghan 1992, Eq. 4.2)
@@ -161,7 +172,7 @@ class ConstrainedParams(StepParams, ConstrainedOptions):
     cg_max_iter: int = 5000
     warm_start: bool = True
     unilateral: bool | None = None
-    surface_deficit: float | None = None
+    surface_rows: str = "all"
     av_speed: float | None = None
 
     def __post_init__(self):
@@ -171,7 +182,6 @@ class ConstrainedParams(StepParams, ConstrainedOptions):
         check_integer("cg_max_iter", self.cg_max_iter, 1, 10 ** 6)
         if self.unilateral not in (None, True, False):
             raise ParameterError("unilateral", self.unilateral, "None, True or False")
-        if self.surface_deficit is not None:
-            check_range("surface_deficit", self.surface_deficit, 0.0, 1.0, lo_open=True)
+        SURFACE_ROWS.check(self.surface_rows)
         if self.av_speed is not None:
             check_range("av_speed", self.av_speed, 0.0, lo_open=True)

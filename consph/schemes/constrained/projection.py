@@ -71,6 +71,8 @@ class Projection(Constrained):
         """Advance by ``dt`` (s); returns max |rho/rho0 - 1| over fluid."""
         check_dt(dt)
         b = self.scene.box
+        # 0. the rows by place from sigma^n (free surface, surface_rows = "place": Constrained.rows_by_place)
+        self.rows_by_place(self.rho[:self.nc] / self.rho0 - 1.0)
         # 1. predictor: r^{n+1} = r^n + dt v^n + dt^2/2 f^n, v^{n+1/2} = v^n + dt f^n (f^n carries lam^n)
         predict(self.nf, dt, self.x, self.v, self.f, self.rho, None, self.kind, b.lo, b.length, b.periodic)
         # (bodies with a prescribed motion at t^{n+1}; gravity ramp: the body force of RATES at t^{n+1})

@@ -123,6 +123,9 @@ class Spook(Constrained):
         nl = self.neighbour_lists()
         self.solver.summation_density(nl, self.rho)
         sigma = self.rho[:nc] / self.rho0 - 1.0
+        # the rows by place (free surface, surface_rows = "place": Constrained.rows_by_place); sigma less their target
+        self.rows_by_place(sigma)
+        sigma -= self.solver.target
         guard = None
         if self.solver.residual(sigma) > self.guard:
             # guard, on the summation density itself: the position projection of the projection formulation, to
@@ -131,7 +134,7 @@ class Spook(Constrained):
             guard = self.solver.project_positions(dt, self.x, self.rho, self.lam, self.neighbours, self.n_steps + 1,
                                                   self.t, tol=0.5 * self.guard)
             nl = self.neighbours.nl
-            sigma = self.rho[:nc] / self.rho0 - 1.0
+            sigma = self.rho[:nc] / self.rho0 - 1.0 - self.solver.target
         # the fluid rows' sigma^n by its linear-MLS fit (consph.sph.mls): no particle-scale (near-null) content
         self._sigma_fit(nl, sigma)
         # 2. RATES: f^n = f(r^n, v^n; lam^n), the body force at t^n (spook_walls = "extrapolated": the wall
