@@ -196,7 +196,8 @@ class ArtificialStress:
 
 @dataclass(frozen=True)
 class FreeSurface:
-    """The fluid has a free surface: particles may separate (unilateral constraints)."""
+    """The fluid has a free surface: particles may separate (unilateral constraints: every row, or the surface's
+    with the constrained scheme's rows by place)."""
 
 
 @dataclass(frozen=True)

@@ -22,12 +22,20 @@ p_j = lam_j rho0 / m_j (Pa); wall pressures are the wall multipliers with a free
 surface, else extrapolated from the fluid (Adami, Hu & Adams 2012, Eq. 27).  In fully
 periodic scenes lam (so p) is defined up to a constant (its mean is projected out).
 
+Rows by place (``surface_rows = "place"``, a free surface).  Each step's check classifies the fluid rows
+(consph.sph.surface.place: SURFACE, NEAR, FULL); the next step's solves take lam >= 0 on SURFACE rows and walls,
+either sign elsewhere (the liquid holds tension against its surface's zero pressure), and sigma - target with
+target = min(sigma^n, 0) on NEAR rows: a support the surface truncates reads a kernel-tail deficit that is no
+expansion, kept rather than pulled in.  ``"all"`` (default): every row unilateral.
+
 References
 ----------
 - Ellero, M., Serrano, M. & Espanol, P. (2007), Incompressible smoothed particle
   hydrodynamics, J. Comput. Phys. 226, 1731-1752.
 - Bodin, K., Lacoursiere, C. & Servin, M. (2012), Constraint fluids, IEEE TVCG 18(3), 516-526.
 - Adami, S., Hu, X.Y. & Adams, N.A. (2012), J. Comput. Phys. 231, 7057-7075.
+- Marrone, S., Colagrossi, A., Le Touze, D. & Graziani, G. (2010), J. Comput. Phys. 229, 3652-3663 (the surface
+  flag of the rows by place).
 - Monaghan, J.J. (1992), Smoothed particle hydrodynamics, Annu. Rev. Astron. Astrophys. 30,
   543-574 (the artificial viscosity, applied where the scene declares it).
 """

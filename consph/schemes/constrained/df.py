@@ -31,7 +31,8 @@ seed's pair.  The symplectic update moves it by 2 Omega lam, the seed's form wit
 on the positions.  The divergence solve moves no position.
 
 Free surface (the scene declares FreeSurface): every row is unilateral, lam >= 0 (a projected Jacobi
-sweep), and only compression counts in the stopping test.  Without one (cavity, channels, Taylor-Green)
+sweep), and only compression counts in the stopping test; with rows by place (``surface_rows``) only the surface
+rows and walls are, the stopping test one-sided on those alone.  Without one (cavity, channels, Taylor-Green)
 rows are equalities, with the mean removed where every axis is periodic.  Walls (``wall_rows``): with a free
 surface the walls are unilateral constraint rows, as in ``projection``: each wall row's multiplier pushes the
 fluid off with the wall's own pressure.  Wall rows whose diagonal is below 5 % of the fluid rows' median are
